@@ -1,0 +1,26 @@
+# `make run`: the main job on the embedded default; `make test`: the test suite.
+# Both create .venv and install mosab into it once; later calls skip the install
+# unless pyproject.toml changed.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: run test bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet -e ".[test,parallel,slurm]"
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/mosab show world
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/mosab bench world
+
+clean:
+	rm -rf $(VENV) runs multirun outputs .pytest_cache

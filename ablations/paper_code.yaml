@@ -1,0 +1,8 @@
+# @package _global_
+# The paper's public code where its habits differ from the paper's text
+# (shared/docs/reference-code-notes.md): the waypoint label sits at path node 6
+# of a 0.1 m grid, about 0.6-0.85 m ahead instead of 0.4-0.55 m.
+arm: paper_code
+world:
+  geodesic:
+    waypoint_m: 0.7

@@ -1,0 +1,1 @@
+"""Hydra config groups of mosab, shipped as package resources (``pkg://mosab.conf``)."""

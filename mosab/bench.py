@@ -1,0 +1,133 @@
+"""``mosab bench <what>``: speed measurements that end with one JSON line on stdout.
+
+Figures are medians over ``bench.repeats`` runs measured side by side in one
+process; the machine is shared and noisy, so compare ratios from the same run.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from mosab import io
+from mosab.errors import ConfigError
+
+
+def run(cfg, run_dir):
+    benches = {"world": bench_world}
+    if cfg.what not in benches:
+        raise ConfigError(f"unknown benchmark {cfg.what!r}; choose one of: {', '.join(benches)} (mosab bench <what>)")
+    _set_threads(int(cfg.bench.threads))
+    result = benches[cfg.what](cfg)
+    result.update({"threads": int(cfg.bench.threads), "cpu": platform.processor() or platform.machine(),
+                   "cpu_count": os.cpu_count()})
+    io.write_json(run_dir / "bench.json", result)
+    print(json.dumps(result, sort_keys=True), flush=True)
+    return result
+
+
+def _set_threads(threads: int) -> None:
+    import numba
+
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+
+
+def _median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def bench_world(cfg) -> dict:
+    """Random-action rollouts (motion + camera scan) for each ``bench.num_envs``, plus
+    apartment generation, iGibson load and geodesic-field times."""
+    from mosab.sim import geodesic
+    from mosab.sim.scene import Scene, SemanticClass, traversable_from_classes
+    from mosab.sim.sources import ProceduralSource, make_source
+    from mosab.sim.world import World, WorldConfig
+
+    world_cfg = OmegaConf.to_container(cfg.world, resolve=True)
+    steps, repeats = int(cfg.bench.steps), int(cfg.bench.repeats)
+    rng = np.random.default_rng(int(cfg.seed))
+    radius = float(cfg.world.robot.radius_m)
+    pool = ProceduralSource("train", num_scenes=8, base_seed=int(cfg.seed), cell_m=float(cfg.world.cell_m),
+                            robot_radius_m=radius, apartment=OmegaConf.to_container(cfg.scenes.apartment)
+                            if cfg.scenes.source == "procedural" else None)
+    scenes = make_source(cfg.scenes, float(cfg.world.cell_m), radius) if cfg.scenes.source != "procedural" else pool
+    out: dict = {"what": "world", "scene_source": cfg.scenes.source, "steps": steps, "repeats": repeats}
+    by_n, scan_ms, motion_ms = {}, {}, {}
+    for n in [int(v) for v in cfg.bench.num_envs]:
+        world = World(scenes, WorldConfig.from_dict({**world_cfg, "num_envs": n}), seed=int(cfg.seed))
+        actions = rng.uniform(-1, 1, size=(steps, n, 2))
+
+        def rollout(world=world, actions=actions):
+            for a in actions:
+                world.step(a)
+                world.scan()
+
+        rollout()  # warm-up: JIT compilation and caches
+        t = _median_time(rollout, repeats)
+        by_n[str(n)] = round(n * steps / t, 1)
+        t_scan = _median_time(lambda w=world: [w.scan() for _ in range(200)], repeats) / 200
+        t_move = _median_time(lambda w=world, a=actions[0]: [w.step(a) for _ in range(200)], repeats) / 200
+        scan_ms[str(n)], motion_ms[str(n)] = round(t_scan * 1e3, 4), round(t_move * 1e3, 4)
+    out.update(env_steps_per_s_by_num_envs=by_n, scan_ms_by_num_envs=scan_ms, motion_ms_by_num_envs=motion_ms)
+    out["num_envs"] = 16 if "16" in by_n else int(next(iter(by_n)))
+    out["env_steps_per_s"] = by_n[str(out["num_envs"])]
+
+    # apartment generation, fresh seeds (no cache)
+    gen = ProceduralSource("train", num_scenes=10_000, base_seed=int(cfg.seed) + 1, cell_m=float(cfg.world.cell_m),
+                           robot_radius_m=radius)
+    gen_times = []
+    for i in range(10):
+        t0 = time.perf_counter()
+        gen[i]
+        gen_times.append(time.perf_counter() - t0)
+    out["apartment_gen_s_median"] = round(float(np.median(gen_times)), 4)
+    out["apartment_gen_s_max"] = round(float(np.max(gen_times)), 4)
+
+    out.update(_bench_igibson(float(cfg.world.cell_m)))
+
+    # geodesic field on a 700x700 grid: an open room with a wall and a door
+    classes = np.zeros((700, 700), np.uint8)
+    classes[[0, -1], :] = classes[:, [0, -1]] = SemanticClass.WALL
+    classes[100:, 350:354] = SemanticClass.WALL
+    classes[640:670, 350:354] = SemanticClass.FREE
+    room = Scene("bench-700", classes, traversable_from_classes(classes, float(cfg.world.cell_m), radius),
+                 float(cfg.world.cell_m))
+    src = np.array([[50, 50]])
+    gc = cfg.world.geodesic
+    for name, kwargs in {"metric": {}, "penalised": dict(clearance_m=room.clearance_m(), margin_m=float(gc.margin_m),
+                                                         penalty=float(gc.penalty))}.items():
+        for conn in (8, 16):
+            fn = lambda kw=kwargs, c=conn: geodesic.distance_field(room.traversable, src, room.cell_m,
+                                                                    connectivity=c, **kw)
+            fn()
+            out[f"geodesic_field_ms_700_{name}_{conn}"] = round(_median_time(fn, repeats) * 1e3, 2)
+    out["geodesic_field_ms_700"] = out[f"geodesic_field_ms_700_metric_{int(gc.connectivity)}"]
+    return out
+
+
+def _bench_igibson(cell_m: float) -> dict:
+    from mosab.sim import igibson
+    from mosab.sim.sources import resolve_root
+    from mosab.errors import SceneError
+
+    try:
+        root = resolve_root("../shared/scenes/igibson")
+    except SceneError:
+        return {"igibson_load_s_median": None}
+    times = []
+    for name in igibson.available_scenes(root):
+        t0 = time.perf_counter()
+        igibson.load_igibson_scene(root, name, cell_m)
+        times.append(time.perf_counter() - t0)
+    return {"igibson_load_s_median": round(float(np.median(times)), 4) if times else None,
+            "igibson_scenes": len(times)}

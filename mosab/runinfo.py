@@ -1,0 +1,69 @@
+"""Run metadata and seeding: what every run folder records, and the one seed."""
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import random
+import socket
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+PACKAGES = ("mosab", "torch", "torchrl", "tensordict", "gymnasium", "hydra-core", "numpy", "numba",
+            "opencv-python-headless", "pandas", "matplotlib")
+
+
+def seed_everything(seed: int) -> None:
+    """Seed python, numpy and torch (envs take their own generator from the same seed)."""
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    try:
+        import torch
+    except ImportError:  # torch is a dependency; tolerate its absence in tooling
+        return
+    torch.manual_seed(seed)
+
+
+def git_revision(path: Path | None = None) -> dict:
+    """Commit and dirty flag of the source checkout holding ``path`` (or {} when
+    mosab runs from an installed wheel)."""
+    cwd = Path(path or Path(__file__).resolve().parent)
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, timeout=5)
+        if rev.returncode != 0:
+            return {}
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd,
+                               capture_output=True, text=True, timeout=5)
+        return {"commit": rev.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
+    except (OSError, subprocess.SubprocessError):
+        return {}
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for pkg in PACKAGES:
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def run_info(seed: int, extra: dict | None = None) -> dict:
+    """The contents of ``run.json``."""
+    info = {
+        "argv": list(sys.argv),
+        "seed": seed,
+        "hostname": socket.gethostname(),
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+        "start_time": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "git": git_revision(),
+        "versions": versions(),
+    }
+    info.update(extra or {})
+    return info
