@@ -10,7 +10,7 @@ STAMP  := $(VENV)/.installed
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet -e ".[test,parallel,slurm]"
+	$(BIN)/python -m pip install --quiet -e ".[test,parallel,slurm,sb3]"
 	touch $(STAMP)
 
 run: $(STAMP)

@@ -4,6 +4,7 @@
 defaults:
   - scenes: procedural
   - _self_
+  - preset: null         # paper | cpu | smoke: sizes and budgets (conf/preset/), over the base
 
 arm: ours          # this configuration's name in reports; each ablation sets its own
 seed: 0            # drives python, numpy, torch and every environment
@@ -34,6 +35,32 @@ world:
     penalty: 4.0
     waypoint_m: 0.5      # the label's lookahead along the path (paper: 0.4-0.55 m)
     num_bins: 12
+
+task:                    # episodes, found rule, rewards, episode ends (paper values)
+  num_categories: 6
+  k_min: 1
+  k_max: 6
+  fixed_k: null          # an int: exactly k targets (evaluation per k)
+  min_start_dist_m: 3.0  # geodesic start -> target
+  min_target_sep_m: 1.0
+  all_categories_present: false   # the reference code's habit (unwanted ones drawn as found)
+  found_dist_m: 1.3
+  found_metric: euclidean         # or geodesic
+  reward_found: 10.0
+  reward_time: -0.0025
+  reward_distance_weight: 1.0
+  reward_collision: -0.1          # the paper; its code used -0.15
+  max_collisions: 600
+  max_steps: 3500
+  history: 16
+
+obs:                     # egocentric crops of the semantic map (paper sizes)
+  coarse_px: 224
+  coarse_m: 14.784       # 224 px x 6.6 cm (the paper rounds to 14.8 m)
+  fine_px: 84
+  fine_m: 2.772          # 84 px x 3.3 cm
+  trace_radius_m: 0.065
+  palette: {}            # overrides of mosab.mapping.palette.Palette, e.g. {free: [0, 0, 255]}
 
 bench:
   steps: 2000            # control steps per measurement

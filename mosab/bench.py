@@ -18,7 +18,7 @@ from mosab.errors import ConfigError
 
 
 def run(cfg, run_dir):
-    benches = {"world": bench_world}
+    benches = {"world": bench_world, "env": bench_env}
     if cfg.what not in benches:
         raise ConfigError(f"unknown benchmark {cfg.what!r}; choose one of: {', '.join(benches)} (mosab bench <what>)")
     _set_threads(int(cfg.bench.threads))
@@ -131,3 +131,46 @@ def _bench_igibson(cell_m: float) -> dict:
         times.append(time.perf_counter() - t0)
     return {"igibson_load_s_median": round(float(np.median(times)), 4) if times else None,
             "igibson_scenes": len(times)}
+
+
+def bench_env(cfg) -> dict:
+    """The task env for ``world.num_envs`` envs with random actions and predictions:
+    world + mapping + both crops + state per step, resets (with geodesic fields),
+    and memory per env."""
+    from mosab.task.core import build_task
+
+    task = build_task(cfg)
+    n, steps, repeats = task.num_envs, int(cfg.bench.steps), int(cfg.bench.repeats)
+    rng = np.random.default_rng(int(cfg.seed))
+    actions = rng.uniform(-1, 1, size=(steps, n, 2))
+    preds = rng.dirichlet(np.ones(task.num_bins), size=(steps, n)).astype(np.float32)
+    parts = {"step": 0.0, "observe": 0.0}
+
+    def rollout():
+        for a, p in zip(actions, preds):
+            t0 = time.perf_counter()
+            task.step(a, p)
+            t1 = time.perf_counter()
+            task.observe()
+            parts["step"] += t1 - t0
+            parts["observe"] += time.perf_counter() - t1
+
+    rollout()  # warm-up (JIT, buffers)
+    parts.update(step=0.0, observe=0.0)
+    t = _median_time(rollout, repeats)
+    reset_times = []
+    for i in range(10):
+        t0 = time.perf_counter()
+        task.reset(np.array([i % n]))
+        reset_times.append(time.perf_counter() - t0)
+    w, m = task.world, task.map
+    per_env = sum(a.nbytes for a in (w.classes, w.trav, w.fields, m.codes)) + \
+        (w.fields_pen.nbytes if w.fields_pen is not w.fields else 0)
+    total = parts["step"] + parts["observe"]
+    return {"what": "env", "num_envs": n, "coarse_px": int(cfg.obs.coarse_px), "fine_px": int(cfg.obs.fine_px),
+            "scene_source": cfg.scenes.source, "steps": steps, "repeats": repeats,
+            "env_steps_per_s": round(n * steps / t, 1),
+            "share_step_world_map": round(parts["step"] / total, 3),
+            "share_observe_crops_state": round(parts["observe"] / total, 3),
+            "reset_ms_median": round(float(np.median(reset_times)) * 1e3, 2),
+            "memory_mb_per_env": round(per_env / n / 2**20, 2)}

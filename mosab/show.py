@@ -1,6 +1,9 @@
 """``mosab show <what>``: pictures of the world.
 
 - ``scene``: one scene of the configured source (classes + traversability) as PNG.
+- ``episode``: one task episode driven by the scripted waypoint follower: the
+  global semantic map, both egocentric crops and the state vector side by side
+  (PNG, the last frame) and an mp4 of the episode.
 - ``world``: the world tour, the main job until training lands: procedural
   apartments of both splits and the iGibson floor plans (when present) with a
   random and a scripted rollout each, camera rays, a speed benchmark and a
@@ -25,7 +28,7 @@ SCALE = 2
 
 
 def run(cfg, run_dir: Path):
-    shows = {"scene": show_scene, "world": show_world}
+    shows = {"scene": show_scene, "episode": show_episode, "world": show_world}
     if cfg.what not in shows:
         raise ConfigError(f"unknown picture {cfg.what!r}; choose one of: {', '.join(shows)} (mosab show <what>)")
     return shows[cfg.what](cfg, run_dir)
@@ -37,6 +40,78 @@ def show_scene(cfg, run_dir: Path) -> Path:
     path = io.write_png(run_dir / f"{scene.name}.png", _with_legend(render.scene_image(scene, SCALE)))
     print(f"{scene.name}: {scene.shape[1]}x{scene.shape[0]} cells, {scene.free_area_m2:.1f} m² traversable -> {path}")
     return path
+
+
+def show_episode(cfg, run_dir: Path, out_dir: Path | None = None, video: bool = True) -> Path:
+    """Drive one episode with the scripted follower and draw every step."""
+    from mosab.task.core import build_task
+
+    task = build_task(cfg, num_envs=1)
+    name = task.world.scene(0).name
+    out_dir = Path(out_dir or run_dir)
+    writer, frame = None, None
+    for t in range(int(cfg.show.steps)):
+        closest = np.argmin(np.where(task.wanted, task.dist, np.inf), axis=1)
+        _, angle, _ = task.world.waypoint(closest, lookahead_m=0.25)
+        # a stand-in for a learned prediction: the label, smoothed (shows the overlay)
+        pred = np.full((1, task.num_bins), 0.1 / (task.num_bins - 1), np.float32)
+        pred[0, task.labels["waypoint_bin"][0]] = 0.9
+        _, terminated, truncated, _ = task.step(steer(angle), pred)
+        frame = episode_panel(task, 0, f"{name}  step {t + 1}  found {task.num_found[0]}/{task.k[0]}")
+        if video:
+            if writer is None:
+                writer = _video(out_dir / f"episode-{name}.mp4", frame.shape)
+            writer.write(frame)
+        if terminated[0] or truncated[0]:
+            break
+    if writer is not None:
+        writer.release()
+    path = io.write_png(out_dir / f"episode-{name}.png", frame)
+    print(f"episode in {name}: {task.num_found[0]}/{task.k[0]} found in {task.steps[0]} steps -> {path}")
+    return path
+
+
+def _video(path: Path, shape) -> cv2.VideoWriter:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10, (shape[1], shape[0]))
+    if not writer.isOpened():
+        raise ConfigError(f"OpenCV cannot write {path} (no mp4v encoder); run with a different show.out")
+    return writer
+
+
+def episode_panel(task, env: int, title: str, height: int = 336) -> np.ndarray:
+    """BGR panel: global map (true top view) | coarse crop | fine crop | state vector."""
+    world = task.world
+    glob = np.ascontiguousarray(task.map.rgb(world, env)[::-1, :, ::-1])
+    scale = min(height / glob.shape[0], 2 * height / glob.shape[1])
+    glob = cv2.resize(glob, (max(1, int(glob.shape[1] * scale)), max(1, int(glob.shape[0] * scale))),
+                      interpolation=cv2.INTER_NEAREST)
+    glob = cv2.copyMakeBorder(glob, 0, height - glob.shape[0], 0, 0, cv2.BORDER_CONSTANT, value=(0, 0, 0))
+    coarse, fine = task.crops()
+    crops = [cv2.resize(np.ascontiguousarray(c[env].transpose(1, 2, 0)[:, :, ::-1]), (height, height),
+                        interpolation=cv2.INTER_NEAREST) for c in (coarse, fine)]
+    tiles = [_titled(glob, "global map"), _titled(crops[0], "coarse crop"), _titled(crops[1], "fine crop"),
+             _titled(state_image(task, env, height), "robot state")]
+    pad = lambda a: cv2.copyMakeBorder(a, 0, 0, 0, 6, cv2.BORDER_CONSTANT, value=(255, 255, 255))
+    return _titled(np.hstack([pad(t) for t in tiles]), title)
+
+
+def state_image(task, env: int, height: int) -> np.ndarray:
+    """The state vector as labelled rows of grey cells (value 0..1; pose variance rescaled)."""
+    vec = task.state()[env]
+    rows = [(name, vec[sl]) for name, sl in task.slots.items()]
+    img = np.full((height, 300, 3), 255, np.uint8)
+    row_h = (height - 8) // len(rows)
+    for i, (name, vals) in enumerate(rows):
+        y = 4 + i * row_h
+        cv2.putText(img, f"{name} ({len(vals)})", (4, y + row_h // 2 + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.36,
+                    (0, 0, 0), 1, cv2.LINE_AA)
+        v = vals.reshape(-1, task.num_bins) if len(vals) > 24 else vals[None]
+        v = v / max(float(np.abs(v).max()), 1.0) if name != "pose_var" else v / max(float(v.max()), 1e-9)
+        cells = cv2.resize((255 * (1 - np.clip(np.abs(v), 0, 1))).astype(np.uint8), (150, row_h - 4),
+                           interpolation=cv2.INTER_NEAREST)
+        img[y:y + row_h - 4, 140:290] = cells[..., None]
+    return img
 
 
 def steer(angle: np.ndarray) -> np.ndarray:
@@ -126,8 +201,17 @@ def show_world(cfg, run_dir: Path) -> Path:
                          "scripted_goals": f"{int(results[True][3][e])}/{results[True][2].shape[1]}",
                          "scripted_m": f"{results[True][0].path_length[e]:.1f}"})
     io.write_png(out / "legend.png", render.legend())
+    episodes = []
+    for scenes in ({"source": "procedural", "split": "test"}, {"source": "igibson", "names": ["Merom_0_int"]}):
+        ep_cfg = cfg.copy()
+        OmegaConf.set_struct(ep_cfg, False)
+        ep_cfg.scenes = OmegaConf.merge(_scenes_node(scenes["source"]), scenes)
+        try:
+            episodes.append(show_episode(ep_cfg, run_dir, out, video=False).name)
+        except SceneError as err:
+            print(f"episode figure skipped: {err}")
     bench = _quick_bench(cfg)
-    page = _page(cfg, rows, images, bench)
+    page = _page(cfg, rows, images, bench, episodes)
     io.write_text(out / "README.md", page)
     print(f"world tour: {len(images)} scenes -> {out / 'README.md'}")
     return out / "README.md"
@@ -160,7 +244,14 @@ def _quick_bench(cfg) -> dict:
     return bench_world(quick)
 
 
-def _page(cfg, rows: list[dict], images: list, bench: dict) -> str:
+def _scenes_node(source: str):
+    """The packaged ``scenes/<source>.yaml`` group option as a config node."""
+    from importlib import resources
+
+    return OmegaConf.create(resources.files("mosab.conf").joinpath(f"scenes/{source}.yaml").read_text())
+
+
+def _page(cfg, rows: list[dict], images: list, bench: dict, episodes: list[str]) -> str:
     table = _md_table(rows)
     lines = [
         "# The mosab world",
@@ -186,7 +277,15 @@ def _page(cfg, rows: list[dict], images: list, bench: dict) -> str:
     if bench.get("igibson_load_s_median") is not None:
         lines.append(f"- iGibson floor plan load (0.01 m PNG -> {cfg.world.cell_m} m grid): "
                      f"median {bench['igibson_load_s_median'] * 1e3:.0f} ms")
-    lines += ["", "Full figures: `mosab bench world` (JSON on the last line).", "", "## Pictures", ""]
+    lines += ["", "Full figures: `mosab bench world` (JSON on the last line).", "",
+              "## The task: semantic map, egocentric crops and robot state", "",
+              "One episode each, driven by the scripted follower of the ground-truth waypoint (`mosab show episode`, "
+              "which also writes an mp4). Left to right: the global semantic map (black unexplored, blue free, green "
+              "walls, red trace, target colours while wanted, grey once found), the coarse and fine egocentric crops "
+              "(heading up, true top view; the 12 marks on the 0.5 m circle are the previous prediction, brightness = "
+              "probability; here the smoothed label stands in for a learned prediction) and the robot-state vector.", ""]
+    lines += [f"![{name}]({name})\n" for name in episodes]
+    lines += ["## Pictures", ""]
     for label, name, fname in images:
         lines += [f"### {name} ({label})", "", f"![{name}]({fname})", ""]
     return "\n".join(lines)

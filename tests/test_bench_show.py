@@ -29,3 +29,13 @@ def test_world_tour_writes_pictures_and_a_page(tmp_path):
     for png in pngs:
         assert f"]({png.name})" in page
     assert "env-steps/s" in page and "procedural-test-0000" in page
+
+
+def test_bench_env_contract_for_presets(tmp_path):
+    for preset, sizes in (("cpu", (64, 48)), ("smoke", (32, 24))):
+        res = run_mosab("bench", "env", f"preset={preset}", "bench.steps=30", "bench.repeats=1",
+                        f"hydra.run.dir={tmp_path}/{preset}", cwd=tmp_path)
+        assert res.returncode == 0, res.stderr
+        result = json.loads(res.stdout.strip().splitlines()[-1])
+        assert result["what"] == "env" and (result["coarse_px"], result["fine_px"]) == sizes
+        assert result["env_steps_per_s"] > 0 and result["num_envs"] >= 1 and result["reset_ms_median"] > 0

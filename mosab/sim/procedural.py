@@ -246,13 +246,15 @@ def _partition(rng, length: float, k: int, min_w: float) -> np.ndarray:
 
 
 def _transform(rng, rects: np.ndarray) -> np.ndarray:
-    """Random mirror/transpose of integer rects, so ends, corners and orientation vary."""
+    """Random mirrors of integer rects, so ends and corners vary, then landscape
+    orientation (x extent >= y extent): the world batches scenes in buffers of
+    max height x max width, which stay small when no scene stands upright."""
     rects = rects - np.tile(rects[:, :2].min(0), 2)
     size = rects[:, 2:].max(0)
     for axis in (0, 1):
         if rng.random() < 0.5:
             rects[:, [axis, axis + 2]] = size[axis] - rects[:, [axis + 2, axis]]
-    return rects[:, [1, 0, 3, 2]] if rng.random() < 0.5 else rects
+    return rects[:, [1, 0, 3, 2]] if size[0] < size[1] else rects
 
 
 def _shared(a, b):
