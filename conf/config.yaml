@@ -3,6 +3,8 @@
 # applied with `+ablation=<name>` (see README).
 defaults:
   - scenes: procedural
+  - eval: default
+  - agent: null          # a non-learned agent for `mosab eval` (sgolam | oracle | random)
   - _self_
   - preset: null         # paper | cpu | smoke: sizes and budgets (conf/preset/), over the base
 
@@ -11,6 +13,7 @@ seed: 0            # drives python, numpy, torch and every environment
 device: cpu
 command: ???       # set by the CLI: `mosab <command>`
 what: null         # the target of `mosab bench <what>` / `mosab show <what>`
+checkpoint: null   # `mosab eval checkpoint=<run dir or file>`: evaluate a trained agent
 
 world:
   num_envs: 16

@@ -13,6 +13,7 @@ from pathlib import Path
 
 #: command -> (module:function run as the Hydra job, one-line help)
 COMMANDS = {
+    "eval": ("mosab.eval.evaluate:run", "evaluate an agent (`agent=sgolam|oracle|random` or `checkpoint=<run>`) on fixed episodes"),
     "bench": ("mosab.bench:run", "measure speed; `mosab bench world` ends with one JSON line"),
     "show": ("mosab.show:run", "draw pictures: `mosab show scene` (one scene), `mosab show world` (the world tour)"),
     "list": (None, "list the registered components of every kind"),
