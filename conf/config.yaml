@@ -3,6 +3,11 @@
 # applied with `+ablation=<name>` (see README).
 defaults:
   - scenes: procedural
+  - encoder: paper       # model.encoder: paper (resnet18 + nature_cnn) | nature | small
+  - head: waypoint_bins  # model.head: waypoint_bins | goal_polar | none
+  - action: diffdrive_gaussian   # model.action: diffdrive_gaussian | diffdrive_tanh | discrete
+  - curriculum: paper    # paper | gt_only | pred_only | constant | linear
+  - grad_stop: none      # none | pred_episodes | always
   - eval: default
   - agent: null          # a non-learned agent for `mosab eval` (sgolam | oracle | random)
   - _self_
@@ -56,6 +61,7 @@ task:                    # episodes, found rule, rewards, episode ends (paper va
   max_collisions: 600
   max_steps: 3500
   history: 16
+  direction_label: waypoint       # GT direction input: waypoint bin | goal (the closest target's bearing)
 
 obs:                     # egocentric crops of the semantic map (paper sizes)
   coarse_px: 224
@@ -65,11 +71,43 @@ obs:                     # egocentric crops of the semantic map (paper sizes)
   trace_radius_m: 0.065
   palette: {}            # overrides of mosab.mapping.palette.Palette, e.g. {free: [0, 0, 255]}
 
+model:
+  fusion: late           # late (state MLP + narrow LayerNorm'd map projection) | early (the paper's SB3 MLP)
+  hidden: 64             # actor and critic MLP width
+  map_proj: 32           # width of the map projection in late fusion
+
+train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
+  total_steps: 4500000
+  num_envs: ${world.num_envs}
+  rollout_steps: 2048    # per env and update
+  minibatch: 64
+  epochs: 4
+  lr: 1.0e-4
+  adam_eps: 1.0e-5
+  clip: 0.1
+  entropy: 0.005
+  value_coef: 0.5
+  max_grad_norm: 0.5
+  gamma: 0.99
+  gae_lambda: 0.95
+  reward_scale: 1.0
+  bf16: true             # bf16 autocast for the encoders (CPU AMX / GPU)
+  channels_last: true
+  fused_adam: true
+  threads: 2             # torch threads
+  eval_every: 10         # updates between periodic evaluations (0: never)
+  eval_episodes_per_scene: 2
+  eval_scenes: 8
+  checkpoint_every: 5    # updates
+  keep_checkpoints: 3
+  progress: auto         # auto (a TTY and not CI) | true | false
+
 bench:
   steps: 2000            # control steps per measurement
   repeats: 3             # the median over repeats is reported
   num_envs: [1, 16, 64]
   threads: 2             # numba threads
+  updates: 3             # `bench train`: measured PPO updates (after one warm-up)
 
 show:
   out: reports/world     # `mosab show world` writes its pictures and page here

@@ -18,7 +18,7 @@ from mosab.errors import ConfigError
 
 
 def run(cfg, run_dir):
-    benches = {"world": bench_world, "env": bench_env}
+    benches = {"world": bench_world, "env": bench_env, "train": bench_train}
     if cfg.what not in benches:
         raise ConfigError(f"unknown benchmark {cfg.what!r}; choose one of: {', '.join(benches)} (mosab bench <what>)")
     _set_threads(int(cfg.bench.threads))
@@ -174,3 +174,45 @@ def bench_env(cfg) -> dict:
             "share_observe_crops_state": round(parts["observe"] / total, 3),
             "reset_ms_median": round(float(np.median(reset_times)) * 1e3, 2),
             "memory_mb_per_env": round(per_env / n / 2**20, 2)}
+
+
+def bench_train(cfg) -> dict:
+    """End-to-end PPO training (collect + GAE + update) for the configured preset:
+    env-steps/s and the share of time in the env, the rollout forward and the update."""
+    import tempfile
+    from pathlib import Path
+
+    from mosab.train.ppo import Trainer
+
+    updates = int(cfg.bench.updates)
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = Trainer(cfg, Path(tmp))
+        per_update = trainer.task.num_envs * int(cfg.train.rollout_steps)
+
+        def one_update():
+            trainer.modules.eval()
+            batch = trainer.collect()
+            trainer.advantages(batch)
+            trainer.modules.train()
+            t0 = time.perf_counter()
+            trainer.update(batch)
+            return time.perf_counter() - t0
+
+        one_update()  # warm-up
+        trainer.timers.update(forward=0.0, env=0.0)
+        t_update, t0 = 0.0, time.perf_counter()
+        for _ in range(updates):
+            t_update += one_update()
+        wall = time.perf_counter() - t0
+    steps = per_update * updates
+    return {"what": "train", "num_envs": trainer.task.num_envs,
+            "coarse_px": int(cfg.obs.coarse_px), "fine_px": int(cfg.obs.fine_px),
+            "encoders": [str(cfg.model.encoder.coarse.name) if cfg.model.encoder.coarse else None,
+                         str(cfg.model.encoder.fine.name) if cfg.model.encoder.fine else None],
+            "rollout_steps": int(cfg.train.rollout_steps), "minibatch": int(cfg.train.minibatch),
+            "epochs": int(cfg.train.epochs), "bf16": bool(cfg.train.bf16), "updates": updates,
+            "env_steps_per_s": round(steps / wall, 1),
+            "share_env": round(trainer.timers["env"] / wall, 3),
+            "share_forward": round(trainer.timers["forward"] / wall, 3),
+            "share_update": round(t_update / wall, 3),
+            "hours_per_4_5M_steps": round(4.5e6 / (steps / wall) / 3600, 2)}

@@ -13,9 +13,11 @@ from pathlib import Path
 
 #: command -> (module:function run as the Hydra job, one-line help)
 COMMANDS = {
+    "train": ("mosab.train.ppo:run", "train the agent with PPO (the default command)"),
     "eval": ("mosab.eval.evaluate:run", "evaluate an agent (`agent=sgolam|oracle|random` or `checkpoint=<run>`) on fixed episodes"),
     "bench": ("mosab.bench:run", "measure speed; `mosab bench world` ends with one JSON line"),
     "show": ("mosab.show:run", "draw pictures: `mosab show scene` (one scene), `mosab show world` (the world tour)"),
+    "resume": (None, "continue a training run from its last checkpoint: `mosab resume <run_dir>`"),
     "list": (None, "list the registered components of every kind"),
 }
 #: commands whose first bare word is a target, e.g. `mosab bench world`
@@ -30,16 +32,46 @@ def main(argv: list[str] | None = None) -> int:
     if not args or args[0] in ("-h", "--help", "help"):
         print(USAGE)
         return 0
-    command = args.pop(0)
+    # `train` is the default: `mosab +ablation=x` and `mosab -m seed=0,1` train
+    command = args.pop(0) if args[0] in COMMANDS or _looks_like_command(args[0]) else "train"
     if command not in COMMANDS:
         return _fail(f"unknown command {command!r}; commands: {', '.join(COMMANDS)}")
     if command == "list":
         print_components()
         return 0
+    if command == "resume":
+        return resume(args)
     what = None
     if command in TAKES_WHAT and args and "=" not in args[0] and not args[0].startswith("-"):
         what = args.pop(0)
     return run_job(command, what, args)
+
+
+#: Hydra flags that take a value (`--info` takes an optional one)
+_VALUE_FLAGS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
+                "--config-dir", "-cd", "--experimental-rerun", "--info", "-i"}
+
+
+def _split_flags(args: list[str]) -> tuple[list[str], list[str]]:
+    """Hydra's flags (with their values) and the overrides, each in order."""
+    flags, rest, i = [], [], 0
+    while i < len(args):
+        arg = args[i]
+        if arg.startswith("-") and "=" not in arg:
+            flags.append(arg)
+            if arg in _VALUE_FLAGS and i + 1 < len(args) and "=" not in args[i + 1] \
+                    and not args[i + 1].startswith("-"):
+                flags.append(args[i + 1])
+                i += 1
+        else:
+            rest.append(arg)
+        i += 1
+    return flags, rest
+
+
+def _looks_like_command(arg: str) -> bool:
+    """A bare word that is not an override or flag (so a typo is reported, not trained)."""
+    return "=" not in arg and not arg.startswith(("-", "+", "~"))
 
 
 def run_job(command: str, what: str | None, overrides: list[str]) -> int:
@@ -54,7 +86,8 @@ def run_job(command: str, what: str | None, overrides: list[str]) -> int:
         return _run(getattr(importlib.import_module(module), func), cfg)
 
     argv0 = sys.argv[0]
-    sys.argv = [argv0, *overrides, *extra]
+    flags, overrides = _split_flags(overrides)
+    sys.argv = [argv0, *flags, *extra, *overrides]  # argparse wants the overrides in one run
     try:
         job()
     finally:
@@ -91,6 +124,33 @@ def _run(task, cfg):
 def _fail(message: str) -> int:
     print(f"mosab: error: {message}", file=sys.stderr)
     sys.exit(2)
+
+
+def resume(args: list[str]) -> int:
+    """Rebuild a training run from its recorded config and continue it in place."""
+    from omegaconf import OmegaConf
+
+    from mosab import io, runinfo
+    from mosab.errors import MosabError
+
+    if len(args) != 1:
+        return _fail("usage: mosab resume <run_dir>")
+    run_dir = Path(args[0])
+    cfg_file = run_dir / ".hydra" / "config.yaml"
+    if not cfg_file.is_file():
+        return _fail(f"{str(run_dir)!r} is not a run folder (no .hydra/config.yaml)")
+    cfg = OmegaConf.load(cfg_file)
+    if cfg.get("command") != "train":
+        return _fail(f"{str(run_dir)!r} is a `{cfg.get('command')}` run; only training runs resume")
+    info = runinfo.run_info(int(cfg.seed), {"command": "resume", "run_dir": str(run_dir)})
+    io.write_json(run_dir / f"resume-{info['start_time'].replace(':', '')}.json", info)
+    from mosab.train.ppo import run
+
+    try:
+        print(run(cfg, run_dir))
+    except MosabError as err:
+        return _fail(str(err))
+    return 0
 
 
 def print_components() -> None:

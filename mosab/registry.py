@@ -19,7 +19,8 @@ KINDS = ("scene_source", "encoder", "head", "curriculum", "grad_stop", "action",
 
 #: Modules whose import registers the built-in components.  Imported lazily so
 #: that ``import mosab.registry`` stays cheap and free of cycles.
-_BUILTIN_MODULES = ("mosab.sim.sources",)
+_BUILTIN_MODULES = ("mosab.sim.sources", "mosab.agents.encoders", "mosab.agents.heads", "mosab.agents.actions",
+                    "mosab.train.curriculum", "mosab.train.grad_stop", "mosab.agents.simple", "mosab.agents.sgolam")
 
 
 class RegistryError(MosabError, KeyError):

@@ -1,4 +1,13 @@
-# Evaluation protocol (mosab eval); filled in with the baselines issue.
+# Evaluation protocol (mosab eval agent=<name> | checkpoint=<run>).
 episodes_per_scene: 75   # the paper: 75, k spread evenly over k_min..k_max
 k: null                  # an int: every episode has exactly k targets
 seed: 1000               # seeds the fixed episode sets (independent of `seed`)
+num_envs: null           # envs stepped together; null = world.num_envs
+stochastic: false        # learned agents: sample actions instead of the mean
+# Deployment knobs of the paper's real-robot test (action_scale 0.55, inflate_m
+# 0.05, temperature 0.1).  Simulation evaluation keeps them neutral:
+action_scale: 1.0        # every agent's actions are multiplied by this
+inflate_m: 0.0           # learned agents: obstacles in the map they see inflated by this
+temperature: 1.0         # learned agents: softmax temperature of the waypoint prediction
+figures: 0               # N: final-map PNGs of N episodes spread over the set -> <run>/figures/
+video: false             # with figures: also an mp4 of each of those episodes

@@ -1,8 +1,28 @@
 # @package _global_
-# Crops sized for 2 CPU cores: the same extents at lower resolution (the prototype
-# measured paper-size crops ~14x slower per training sample on CPU).
+# Sized for 2 CPU cores (justified by `mosab bench train preset=cpu`): the same map
+# extents at lower resolution (paper-size crops cost ~14x more per training sample
+# on CPU), NatureCNN on both maps, 4096 samples per update in minibatches of 512.
+# Training episodes follow the CPU prototype that learned (shared/docs/prototype-notes.md):
+# 1-3 targets, 1000-step limit, action std 0.37 at start and no entropy bonus.
+# Evaluate on the paper's protocol with `mosab eval ... task.k_max=6 task.max_steps=3500`.
+defaults:
+  - override /encoder: nature
 obs:
   coarse_px: 64
   coarse_m: 14.784       # 7 cells per pixel (priority pooling keeps thin walls)
   fine_px: 48
   fine_m: 3.168          # 2 cells per pixel (2.77 m would need 4 reads per pixel)
+task:
+  k_max: 3
+  max_steps: 1000
+model:
+  action:
+    log_std_init: -1.0
+train:
+  rollout_steps: 256     # x 16 envs = 4096 samples per update
+  minibatch: 512
+  lr: 3.0e-4
+  entropy: 0.0
+  eval_every: 25
+  eval_episodes_per_scene: 3
+  checkpoint_every: 10

@@ -1,5 +1,7 @@
 # @package _global_
-# Seconds-long runs for tests: tiny crops, few envs, short episodes.
+# Seconds-long runs for tests: tiny crops and networks, few envs, short episodes.
+defaults:
+  - override /encoder: small
 world:
   num_envs: 4
 obs:
@@ -9,3 +11,13 @@ task:
   max_steps: 200
 scenes:
   num_scenes: 4
+train:
+  total_steps: 512
+  rollout_steps: 32
+  minibatch: 64
+  epochs: 2
+  eval_every: 2
+  eval_episodes_per_scene: 1
+  eval_scenes: 2
+  checkpoint_every: 2
+  bf16: false

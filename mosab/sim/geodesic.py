@@ -280,7 +280,7 @@ def lookup(fields, h, w_, origin, cell_m, pose):
 
 
 @njit(cache=True)
-def _descend(field, trav, n, hn, wn, r, c, cell_m, lookahead_m):
+def descend(field, trav, n, hn, wn, r, c, cell_m, lookahead_m):
     """Follow steepest descent (largest drop per metre among 8 neighbours: on an
     unpenalised field that is exactly a shortest-path-tree parent) from cell
     (r, c) for ``lookahead_m`` of path or until the field is 0.  Returns the end
@@ -331,7 +331,7 @@ def waypoint(fields, goal, trav, h, w_, origin, cell_m, pose, lookahead_m=0.5):
         if not (0 <= r < h[n] and 0 <= c < w_[n]) or not field[r, c] < math.inf:
             wp[n, 0], wp[n, 1] = pose[n, 0], pose[n, 1]
             continue
-        r, c, hit = _descend(field, trav, n, h[n], w_[n], r, c, cell_m, lookahead_m)
+        r, c, hit = descend(field, trav, n, h[n], w_[n], r, c, cell_m, lookahead_m)
         wp[n, 0] = ox + (c + 0.5) * cell_m
         wp[n, 1] = oy + (r + 0.5) * cell_m
         reached[n] = hit

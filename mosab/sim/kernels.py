@@ -81,7 +81,7 @@ def _dda_init(gx, gy, ux, uy):
 # -- motion -------------------------------------------------------------------
 
 @njit(cache=True)
-def _segment_free(trav, n, hn, wn, gx0, gy0, gx1, gy1):
+def segment_free(trav, n, hn, wn, gx0, gy0, gx1, gy1):
     """May the robot centre move straight from (gx0, gy0) to (gx1, gy1) (cell
     units)?  Every cell entered must be traversable (the start cell is not
     checked, the end cell always is), so a long step cannot jump a thin wall."""
@@ -142,11 +142,11 @@ def _move_one(pose, n, v, w, dt, substeps, trav, hn, wn, ox, oy, cell_m):
         if dx != 0.0 or dy != 0.0:
             gx, gy = (x - ox) / cell_m, (y - oy) / cell_m
             gdx, gdy = dx / cell_m, dy / cell_m
-            if not _segment_free(trav, n, hn, wn, gx, gy, gx + gdx, gy + gdy):
+            if not segment_free(trav, n, hn, wn, gx, gy, gx + gdx, gy + gdy):
                 collided = True
-                if _segment_free(trav, n, hn, wn, gx, gy, gx + gdx, gy):
+                if segment_free(trav, n, hn, wn, gx, gy, gx + gdx, gy):
                     dy = 0.0  # slide along a wall that blocks y
-                elif _segment_free(trav, n, hn, wn, gx, gy, gx, gy + gdy):
+                elif segment_free(trav, n, hn, wn, gx, gy, gx, gy + gdy):
                     dx = 0.0  # slide along a wall that blocks x
                 else:
                     dx = dy = 0.0

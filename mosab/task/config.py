@@ -24,6 +24,7 @@ class TaskConfig:
     max_collisions: int = 600  # more collision steps -> terminated (failure)
     max_steps: int = 3500  # truncated
     history: int = 16  # steps of prediction / pose / collision history in the state vector
+    direction_label: str = "waypoint"  # ground truth shown as the direction input: waypoint bin, or "goal" bearing bin
     placement_tries: int = 50
 
     def __post_init__(self) -> None:
@@ -40,6 +41,7 @@ class TaskConfig:
             (self.found_metric in ("euclidean", "geodesic"), "found_metric must be 'euclidean' or 'geodesic'"),
             (self.max_collisions >= 0 and self.max_steps >= 1, "max_collisions >= 0 and max_steps >= 1"),
             (self.history >= 1, "history must be >= 1"),
+            (self.direction_label in ("waypoint", "goal"), "direction_label must be 'waypoint' or 'goal'"),
         ]
         for ok, msg in checks:
             if not ok:

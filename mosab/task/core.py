@@ -12,7 +12,7 @@ the new pose (labels are never one step late).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -68,12 +68,15 @@ class SearchTask:
         self.dist = np.zeros((n, g), np.float64)  # geodesic robot -> each goal, this step
         self.ref_optimal = np.zeros(n)  # shortest open tour through all targets (SPL)
         self.ref_greedy = np.zeros(n)  # nearest-first tour (SPL_greedy)
-        self.pred_episode = np.zeros(n, bool)  # set by the trainer's curriculum; False = ground truth
+        self.pred_episode = np.zeros(n, bool)  # True: the direction input is the agent's own prediction
+        #: called at every reset with the number of new episodes -> their kinds (the curriculum)
+        self.episode_mode: Callable[[int], np.ndarray] | None = None
         self.prev_action = np.zeros((n, 2), np.float32)
         self.collided = np.zeros(n, bool)
         self.episodes: list[Episode | None] = [None] * n
         self.labels = {k: np.zeros(n, t) for k, t in (("waypoint_bin", np.int64), ("waypoint_angle", np.float32),
-                                                     ("goal_angle", np.float32), ("goal_dist", np.float32))}
+                                                     ("goal_angle", np.float32), ("goal_dist", np.float32),
+                                                     ("goal_bin", np.int64))}
         self._prediction: np.ndarray | None = None
         self.reset(np.arange(n))
 
@@ -99,6 +102,8 @@ class SearchTask:
             self._start(int(e), ep)
         w.reset_poses(env_ids, np.array([ep.start for ep in episodes]))
         self.history.reset(env_ids, w.pose[env_ids, :2])
+        if self.episode_mode is not None:
+            self.pred_episode[env_ids] = self.episode_mode(len(env_ids))
         self.steps[env_ids] = 0
         self.num_found[env_ids] = 0
         self.prev_action[env_ids] = 0.0
@@ -178,6 +183,9 @@ class SearchTask:
         self.labels["waypoint_bin"][:] = np.where(has, bins, 0)
         self.labels["waypoint_angle"][:] = np.where(has, angle, 0.0)
         self.labels["goal_angle"][:] = np.where(has, np.pi - np.mod(np.pi - bearing, 2 * np.pi), 0.0)
+        width = 2 * np.pi / self.num_bins
+        goal_bin = np.floor(np.mod(self.labels["goal_angle"] + width / 2, 2 * np.pi) / width).astype(np.int64)
+        self.labels["goal_bin"][:] = np.minimum(goal_bin, self.num_bins - 1)
         self.labels["goal_dist"][:] = np.where(has, d[rows, closest], 0.0)
 
     # -- observations -------------------------------------------------------------
@@ -185,7 +193,8 @@ class SearchTask:
         """float32 [N, D] robot-state vector (slots documented in :mod:`mosab.task.state`)."""
         s, h, b = self.slots, self.history, self.num_bins
         out = np.zeros((self.num_envs, s["goal"].stop), np.float32)
-        gt = np.eye(b, dtype=np.float32)[self.labels["waypoint_bin"]]
+        label = "goal_bin" if self.task_cfg.direction_label == "goal" else "waypoint_bin"
+        gt = np.eye(b, dtype=np.float32)[self.labels[label]]
         out[:, s["direction"]] = np.where(self.pred_episode[:, None], h.last_pred, gt)
         out[:, s["pred_history"]] = h.preds.reshape(self.num_envs, -1)
         out[:, s["pose_var"]] = h.pose_var()

@@ -44,6 +44,7 @@ class MultiObjectSearchEnv(EnvBase):
                 "state": flt(obs["state"].shape),
                 "goal": Bounded(0.0, 1.0, shape=obs["goal"].shape, dtype=torch.float32, device=device),
                 "waypoint_bin": Categorical(b, shape=(n,), dtype=torch.int64, device=device),
+                "goal_bin": Categorical(b, shape=(n,), dtype=torch.int64, device=device),
                 "waypoint_angle": flt((n,)), "goal_angle": flt((n,)), "goal_dist": flt((n,))}
         spec.update({k: Unbounded(shape=(n,), dtype=torch.int64, device=device) for k in _INT_STATS})
         spec.update({k: flt((n,)) for k in _FLOAT_STATS})

@@ -1,0 +1,4 @@
+# @package model.action
+# The paper: diagonal Gaussian on (v, w), clipped to [-1, 1] by the env.
+name: diffdrive_gaussian
+log_std_init: 0.0

@@ -1,0 +1,3 @@
+# @package model.action
+name: diffdrive_tanh
+log_std_init: 0.0

@@ -1,0 +1,2 @@
+# Uniform random actions in [-1, 1]^2 (a lower bound).
+name: random

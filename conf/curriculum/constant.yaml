@@ -1,0 +1,3 @@
+# @package curriculum
+name: constant
+p: 0.5

@@ -1,0 +1,2 @@
+# @package curriculum
+name: gt_only

@@ -1,0 +1,2 @@
+# @package curriculum
+name: pred_only

@@ -1,0 +1,7 @@
+# @package model.head
+# The goal-prediction baseline: angle (cos, sin; 1 - cos loss) and log distance (L1) of the closest target.
+name: goal_polar
+weight: 0.1
+temperature: 1.0
+hidden: [256, 128]
+kappa: 4.0           # concentration of the bin distribution made from the predicted angle

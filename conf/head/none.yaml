@@ -1,0 +1,5 @@
+# @package model.head
+# Map-only: no prediction head, no direction input for the policy.
+name: none
+weight: 0.0
+temperature: 1.0

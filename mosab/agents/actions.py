@@ -1,0 +1,95 @@
+"""Action parametrisations, registered as ``action``.
+
+Each maps the actor's last hidden layer to a distribution over the *policy
+action* (what PPO's log-probabilities refer to) and converts a policy action to
+the env's differential-drive command in [-1, 1]^2.
+"""
+from __future__ import annotations
+
+import torch
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.modules import IndependentNormal, OneHotCategorical, ProbabilisticActor, TanhNormal
+
+from mosab.registry import register
+
+#: The sampled policy action (what log-probabilities refer to) and its log-probability;
+#: ``to_env`` turns it into the env's ``action``.
+POLICY_ACTION = "policy_action"
+LOG_PROB = "policy_action_log_prob"
+
+
+class _ScaleParam(nn.Module):
+    """loc from a linear layer, a state-independent learned log-std."""
+
+    def __init__(self, hidden: int, dim: int, log_std_init: float):
+        super().__init__()
+        self.loc = nn.Linear(hidden, dim)
+        self.log_std = nn.Parameter(torch.full((dim,), float(log_std_init)))
+
+    def forward(self, h: torch.Tensor):
+        loc = self.loc(h)
+        return loc, self.log_std.exp().expand_as(loc)
+
+
+class _Action:
+    dim = 2
+
+    def actor(self, body: TensorDictModule, hidden: int) -> ProbabilisticActor:
+        raise NotImplementedError
+
+    def to_env(self, action: torch.Tensor) -> torch.Tensor:
+        return action.clamp(-1.0, 1.0)
+
+
+@register("action", "diffdrive_gaussian")
+class DiffDriveGaussian(_Action):
+    """The paper: diagonal Gaussian on (v, w), state-independent std, clipped to [-1, 1]."""
+
+    def __init__(self, log_std_init: float = 0.0, **_):
+        self.log_std_init = log_std_init
+
+    def actor(self, body, hidden):
+        head = TensorDictModule(_ScaleParam(hidden, 2, self.log_std_init), ["actor_hidden"], ["loc", "scale"])
+        return ProbabilisticActor(_seq(body, head), in_keys=["loc", "scale"], out_keys=[POLICY_ACTION],
+                                  distribution_class=IndependentNormal, distribution_kwargs={"tanh_loc": False},
+                                  return_log_prob=True, log_prob_key=LOG_PROB)
+
+
+@register("action", "diffdrive_tanh")
+class DiffDriveTanh(_Action):
+    """TanhNormal on (v, w): squashed into [-1, 1] without clipping."""
+
+    def __init__(self, log_std_init: float = 0.0, **_):
+        self.log_std_init = log_std_init
+
+    def actor(self, body, hidden):
+        head = TensorDictModule(_ScaleParam(hidden, 2, self.log_std_init), ["actor_hidden"], ["loc", "scale"])
+        return ProbabilisticActor(_seq(body, head), in_keys=["loc", "scale"], out_keys=[POLICY_ACTION],
+                                  distribution_class=TanhNormal, distribution_kwargs={"low": -1.0, "high": 1.0},
+                                  return_log_prob=True, log_prob_key=LOG_PROB)
+
+
+@register("action", "discrete")
+class Discrete(_Action):
+    """Forward / turn left / turn right / backward at fixed velocities, at 10 Hz."""
+
+    TABLE = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [-1.0, 0.0]])
+
+    def __init__(self, linear: float = 1.0, angular: float = 1.0, **_):
+        self.table = self.TABLE * torch.tensor([linear, angular])
+        self.dim = len(self.TABLE)
+
+    def actor(self, body, hidden):
+        head = TensorDictModule(nn.Linear(hidden, self.dim), ["actor_hidden"], ["logits"])
+        return ProbabilisticActor(_seq(body, head), in_keys=["logits"], out_keys=[POLICY_ACTION],
+                                  distribution_class=OneHotCategorical, return_log_prob=True, log_prob_key=LOG_PROB)
+
+    def to_env(self, action: torch.Tensor) -> torch.Tensor:
+        return action.float() @ self.table.to(action.device)
+
+
+def _seq(*modules):
+    from tensordict.nn import TensorDictSequential
+
+    return TensorDictSequential(*modules)

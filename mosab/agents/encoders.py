@@ -1,0 +1,135 @@
+"""Map encoders, registered as ``encoder``: uint8 crops [B, 3, S, S] -> features [B, D].
+
+Each builder takes the crop size and the output width and returns an
+``nn.Module``.  Inputs are scaled to [0, 1] inside (optionally ImageNet
+normalised for ResNet-18), so observations stay uint8 end to end.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from mosab.errors import ConfigError
+from mosab.registry import register
+
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
+
+
+class _Scaled(nn.Module):
+    """uint8 -> float in [0, 1] (optionally normalised), conv trunk, flatten, linear + ReLU."""
+
+    def __init__(self, trunk: nn.Module, size_px: int, out_dim: int, imagenet_norm: bool = False):
+        super().__init__()
+        self.trunk = trunk
+        trunk.eval()  # the shape probe is one sample: BatchNorm must not train on it
+        with torch.no_grad():
+            flat = trunk(torch.zeros(1, 3, size_px, size_px)).flatten(1).shape[1]
+        trunk.train()
+        self.fc = nn.Sequential(nn.Linear(flat, out_dim), nn.ReLU())
+        self.imagenet_norm = imagenet_norm
+        self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
+        self.out_dim = out_dim
+
+    def forward(self, img: torch.Tensor) -> torch.Tensor:
+        x = img.contiguous(memory_format=torch.channels_last).float().mul_(1.0 / 255.0)
+        if self.imagenet_norm:
+            x = (x - self.mean) / self.std
+        return self.fc(self.trunk(x).flatten(1))
+
+
+@register("encoder", "nature_cnn")
+def nature_cnn(size_px: int, out_dim: int, **_) -> nn.Module:
+    """The paper's fine-map encoder: 3 convs 32/64/64, kernels 8/4/3, strides 4/2/1."""
+    if size_px < 36:
+        raise ConfigError(f"nature_cnn needs crops >= 36 px, got {size_px} (use encoder small_cnn)")
+    trunk = nn.Sequential(nn.Conv2d(3, 32, 8, 4), nn.ReLU(), nn.Conv2d(32, 64, 4, 2), nn.ReLU(),
+                          nn.Conv2d(64, 64, 3, 1), nn.ReLU())
+    return _Scaled(trunk, size_px, out_dim)
+
+
+@register("encoder", "small_cnn")
+def small_cnn(size_px: int, out_dim: int, channels: int = 32, **_) -> nn.Module:
+    """A fast CNN for 2 CPU cores: a 4x4 stride-4 patch conv, then a 3x3 stride-2 conv."""
+    c = channels
+    trunk = nn.Sequential(nn.Conv2d(3, c // 2, 4, 4), nn.ReLU(), nn.Conv2d(c // 2, c, 3, 2, 1), nn.ReLU())
+    return _Scaled(trunk, size_px, out_dim)
+
+
+class BasicBlock(nn.Module):
+    def __init__(self, cin: int, cout: int, stride: int):
+        super().__init__()
+        self.conv1 = nn.Conv2d(cin, cout, 3, stride, 1, bias=False)
+        self.bn1 = nn.BatchNorm2d(cout)
+        self.conv2 = nn.Conv2d(cout, cout, 3, 1, 1, bias=False)
+        self.bn2 = nn.BatchNorm2d(cout)
+        self.downsample = (nn.Sequential(nn.Conv2d(cin, cout, 1, stride, bias=False), nn.BatchNorm2d(cout))
+                           if stride != 1 or cin != cout else None)
+
+    def forward(self, x):
+        out = torch.relu(self.bn1(self.conv1(x)))
+        out = self.bn2(self.conv2(out))
+        return torch.relu(out + (x if self.downsample is None else self.downsample(x)))
+
+
+class ResNet18Trunk(nn.Module):
+    """ResNet-18 up to the global average pool, with torchvision's parameter names so
+    a torchvision ``resnet18`` state dict loads as is."""
+
+    def __init__(self):
+        super().__init__()
+        self.conv1 = nn.Conv2d(3, 64, 7, 2, 3, bias=False)
+        self.bn1 = nn.BatchNorm2d(64)
+        self.maxpool = nn.MaxPool2d(3, 2, 1)
+        widths, cin = (64, 128, 256, 512), 64
+        for i, cout in enumerate(widths, start=1):
+            stride = 1 if i == 1 else 2
+            setattr(self, f"layer{i}", nn.Sequential(BasicBlock(cin, cout, stride), BasicBlock(cout, cout, 1)))
+            cin = cout
+        self.avgpool = nn.AdaptiveAvgPool2d(1)
+
+    def forward(self, x):
+        x = self.maxpool(torch.relu(self.bn1(self.conv1(x))))
+        for i in range(1, 5):
+            x = getattr(self, f"layer{i}")(x)
+        return self.avgpool(x)
+
+
+@register("encoder", "resnet18")
+def resnet18(size_px: int, out_dim: int, weights: str | None = None, imagenet_norm: bool = True, **_) -> nn.Module:
+    """ResNet-18 (the paper's coarse-map encoder); ``weights``: a local torchvision state dict."""
+    trunk = ResNet18Trunk()
+    enc = _Scaled(trunk, size_px, out_dim, imagenet_norm)
+    if weights:
+        path = Path(weights).expanduser()
+        if not path.is_file():
+            raise ConfigError(f"resnet18 weights {str(path)!r} not found (a torchvision resnet18 state dict)")
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        state = {k: v for k, v in state.items() if not k.startswith("fc.")}
+        missing, unexpected = trunk.load_state_dict(state, strict=False)
+        if missing or unexpected:
+            raise ConfigError(f"resnet18 weights {str(path)!r}: missing {missing[:5]}, unexpected {unexpected[:5]}")
+        enc.pretrained = True  # orthogonal init must leave these weights alone
+    return enc
+
+
+class MapEncoder(nn.Module):
+    """Coarse (-> 256) and fine (-> 128) encoders; either may be dropped."""
+
+    def __init__(self, coarse: nn.Module | None, fine: nn.Module | None):
+        super().__init__()
+        if coarse is None and fine is None:
+            raise ConfigError("model: at least one of the coarse and fine encoders is needed")
+        self.coarse, self.fine = coarse, fine
+        self.out_dim = (coarse.out_dim if coarse else 0) + (fine.out_dim if fine else 0)
+
+    def forward(self, coarse_map: torch.Tensor, fine_map: torch.Tensor) -> torch.Tensor:
+        parts = []
+        if self.coarse is not None:
+            parts.append(self.coarse(coarse_map))
+        if self.fine is not None:
+            parts.append(self.fine(fine_map))
+        return torch.cat(parts, -1).float()

@@ -1,0 +1,73 @@
+"""A trained policy as an :class:`~mosab.agents.base.Agent`: prediction-only,
+deterministic actions by default, with the deployment knobs of the paper's
+real-robot test (action scale, softmax temperature)."""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from mosab.agents.actions import POLICY_ACTION
+from mosab.agents.policy import SearchModel, build_model
+
+#: config keys that shape the network: a checkpoint must agree on them
+ARCH_KEYS = ("model", "obs.coarse_px", "obs.fine_px", "task.num_categories", "task.history", "world.geodesic.num_bins")
+
+
+class LearnedAgent:
+    needs_observation = True
+
+    def __init__(self, model: SearchModel, deterministic: bool = True, temperature: float = 1.0,
+                 bf16: bool = False):
+        self.model, self.deterministic = model, deterministic
+        self.temperature, self.bf16 = temperature, bf16  # eval.action_scale is applied by run_episodes
+
+    def reset(self, task, env_ids: np.ndarray) -> None:
+        task.pred_episode[env_ids] = True  # never the ground truth at evaluation
+
+    @torch.no_grad()
+    def act(self, task, obs: dict) -> tuple[np.ndarray, np.ndarray | None]:
+        m = self.model
+        td = TensorDict({k: torch.from_numpy(np.ascontiguousarray(obs[k])) for k in ("coarse_map", "fine_map", "state")},
+                        batch_size=[task.num_envs])
+        kind = ExplorationType.DETERMINISTIC if self.deterministic else ExplorationType.RANDOM
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
+            m.encoder(td)
+        td["map_feat"] = td["map_feat"].float()
+        with set_exploration_type(kind):
+            m.actor(td)
+        action = m.action.to_env(td[POLICY_ACTION]).clamp(-1, 1).numpy()
+        pred = None
+        if m.head is not None:
+            out = m.head(m.head_input(td["map_feat"], td["state"])).float()
+            pred = m.head.distribution(out, self.temperature).numpy()
+        return action.astype(np.float64), pred
+
+
+def load_agent(cfg, task) -> LearnedAgent:
+    """The agent of ``cfg.checkpoint`` (a run folder or a file), built with the
+    checkpoint's own model config; the evaluation's obs/task must match it."""
+    from mosab.train import checkpoint
+
+    st = checkpoint.load(checkpoint.resolve(cfg.checkpoint))
+    ck_cfg = OmegaConf.create(st["config"])
+    diff = [k for k in ARCH_KEYS if OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)
+            and not (k == "model" and cfg.get("model") is None)]
+    diff = [k for k in diff if k != "model"]  # the model comes from the checkpoint itself
+    if diff:
+        from mosab.errors import ConfigError
+
+        raise ConfigError("checkpoint and evaluation config differ in: " + ", ".join(
+            f"{k} ({OmegaConf.select(ck_cfg, k)} vs {OmegaConf.select(cfg, k)})" for k in diff))
+    tc = task.task_cfg
+    model = build_model(ck_cfg, task.observe(), task.num_bins, tc.history, tc.num_categories)
+    modules = model.modules()
+    checkpoint.check_model(modules, st)
+    modules.load_state_dict(st["model"])
+    modules.eval()
+    ev = cfg.eval
+    return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
+                        temperature=float(ev.get("temperature", 1.0)) * float(ck_cfg.model.head.temperature),
+                        bf16=bool(ck_cfg.train.bf16))

@@ -1,0 +1,199 @@
+"""`mosab eval`: an agent on a fixed, seeded episode set, batched over the task's envs.
+
+``mosab eval agent=sgolam|oracle|random`` or ``mosab eval checkpoint=<run>``,
+with the same scene overrides as training (``scenes.split=test``,
+``scenes=igibson scenes.split=train``, ...).  Every agent meets the same
+(scene, start pose, targets) list (:func:`mosab.task.episodes.episode_set`
+seeded by ``eval.seed``), so comparisons are paired.  Writes
+``episodes.csv`` (one row per episode) and ``summary.json`` into the run
+folder, prints the per-k table of the split and the per-scene table, and ends
+stdout with the summary as one JSON line (without its ``per_scene`` block).
+
+Learned agents run prediction-only with deterministic actions
+(``eval.stochastic=true`` samples).  The paper's real-robot deployment knobs
+are neutral by default in simulation: ``eval.action_scale`` (paper 0.55)
+multiplies every agent's actions here; ``eval.temperature`` (0.1) and
+``eval.inflate_m`` (0.05) are the learned agent's (its prediction softmax and
+the obstacles of the map it sees).
+
+:func:`run_episodes` is the reusable part (the trainer's periodic evaluation
+calls it with its own agent and task).
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+
+from mosab import io
+from mosab.errors import ConfigError
+from mosab.eval import figures as fig
+from mosab.eval.metrics import episode_metrics, format_scenes, format_table, summarize
+from mosab.sim import geodesic
+from mosab.task.episodes import Episode
+
+
+class _Run:
+    """One evaluation in progress: which episode each env slot runs, its leg
+    distances (for PPL's L*(F)), when each target was found, the path length at
+    the last find, and the rows of the episodes that ended."""
+
+    def __init__(self, agent, task, episodes: Sequence[Episode], figure_set: set, video: bool,
+                 out_dir: Path | None, split: str):
+        n, g = task.num_envs, task.world.config.max_goals
+        self.agent, self.task, self.episodes, self.split = agent, task, episodes, split
+        self.figure_set, self.video, self.out_dir = figure_set, video, out_dir
+        self.pending = iter(enumerate(episodes))
+        self.episode = np.full(n, -1, np.int64)  # index into the episode list; -1 = idle
+        self.legs: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
+        self.found_step = np.full((n, g), -1, np.int64)
+        self.path_last_find = np.zeros(n)
+        self.t0 = np.zeros(n)
+        self.videos: dict[int, fig.EpisodeVideo] = {}
+        self.rows: list[dict] = []
+
+    def deal(self, env_ids: np.ndarray) -> None:
+        """Start the next pending episodes in these slots (idle when none is left)."""
+        task, w = self.task, self.task.world
+        self.episode[env_ids] = -1
+        starts = [(int(e), *nxt) for e, nxt in zip(env_ids, self.pending)]
+        if not starts:
+            return
+        ids = np.array([s[0] for s in starts])
+        task.reset(ids, [s[2] for s in starts])
+        for e, i, ep in starts:
+            self.episode[e] = i
+            self.legs[e] = geodesic.leg_distances(w.fields[e, : ep.k, : w.h[e], : w.w[e]], ep.start[:2],
+                                                  np.array(ep.targets), w.config.cell_m, tuple(w.origin[e]))
+            self.found_step[e] = -1
+            self.path_last_find[e] = 0.0
+            self.t0[e] = time.perf_counter()
+            if i in self.figure_set and self.video:
+                self.videos[e] = fig.EpisodeVideo(self.out_dir / "figures" / f"episode-{i:04d}.mp4")
+        self.agent.reset(task, ids)
+
+    def step(self, action_scale: float) -> np.ndarray:
+        """One step of every env; returns the slots whose episode ended."""
+        task = self.task
+        obs = task.observe() if self.agent.needs_observation else None
+        actions, prediction = self.agent.act(task, obs)
+        actions = np.asarray(actions, np.float64) * action_scale
+        actions[self.episode < 0] = 0.0
+        wanted_before = task.wanted.copy()
+        _, terminated, truncated, found_now = task.step(actions, prediction)
+        hit = found_now > 0
+        self.path_last_find[hit] = task.world.path_length[hit]
+        env_hit, goal_hit = np.nonzero(wanted_before & ~task.wanted)
+        self.found_step[env_hit, goal_hit] = task.steps[env_hit]
+        for e, v in self.videos.items():
+            v.add(task, e)
+        done = np.flatnonzero((self.episode >= 0) & (terminated | truncated))
+        for e in done:
+            self.finish(int(e), bool(terminated[e]))
+        return done
+
+    def finish(self, e: int, terminated: bool) -> None:
+        """Record the row of slot e's episode (and its figure) before the slot is reused."""
+        task, w = self.task, self.task.world
+        i = int(self.episode[e])
+        ep = self.episodes[i]
+        scene = w.scenes[ep.scene_index].name
+        d0, D = self.legs[e]
+        found_step = self.found_step[e, : ep.k]
+        m = episode_metrics(d0, D, found_step >= 0, float(w.path_length[e]), float(self.path_last_find[e]))
+        end = "success" if m["success"] else ("collisions" if terminated else "steps")
+        self.rows.append({"episode": i, "scene": scene, "split": self.split, "k": ep.k, **m,
+                          "steps": int(task.steps[e]), "collisions": int(w.collision_count[e]),
+                          "path_length": float(w.path_length[e]), "path_last_find": float(self.path_last_find[e]),
+                          "end": end, "time_s": time.perf_counter() - self.t0[e]})
+        if i in self.figure_set:
+            title = f"{scene} ep {i}: {m['num_found']}/{ep.k} found, SPL {m['spl']:.2f}, {int(task.steps[e])} steps"
+            io.write_png(self.out_dir / "figures" / f"episode-{i:04d}.png",
+                         fig.episode_figure(task, e, ep.start, found_step, title))
+        if e in self.videos:
+            self.videos.pop(e).close()
+
+
+def run_episodes(agent, task, episodes: Sequence[Episode], *, action_scale: float = 1.0,
+                 figure_episodes: Sequence[int] = (), out_dir: Path | None = None, video: bool = False,
+                 split: str = "") -> pd.DataFrame:
+    """Run ``agent`` on every episode of ``episodes`` and return one row per
+    episode (in list order).
+
+    Episodes are dealt to free env slots in order; when one ends (all found,
+    too many collisions or the step limit), its row is recorded and the next
+    episode starts in that slot.  Slots with nothing left step with zero action
+    and are ignored.  The state's direction slot always carries the agent's
+    own prediction (``task.pred_episode``, whatever the task's curriculum
+    ``episode_mode`` says; it is restored afterwards), never the ground truth.
+    ``action_scale`` multiplies every action (a deployment knob).
+    ``figure_episodes``: indices whose final map (and with ``video`` an mp4)
+    go to ``out_dir/figures``."""
+    if not episodes:
+        return pd.DataFrame()
+    figure_set = {int(i) for i in figure_episodes} if out_dir is not None else set()
+    run = _Run(agent, task, episodes, figure_set, video, out_dir, split)
+    mode, task.episode_mode = task.episode_mode, lambda count: np.ones(count, bool)
+    task.pred_episode[:] = True
+    try:
+        run.deal(np.arange(task.num_envs))
+        while (run.episode >= 0).any():
+            done = run.step(action_scale)
+            if len(done):
+                run.deal(done)
+    finally:
+        task.episode_mode = mode
+    return pd.DataFrame(run.rows).sort_values("episode", kind="stable").reset_index(drop=True)
+
+
+def _eval_options(ev, num_categories: int) -> dict:
+    """Checked ``eval`` config values."""
+    opts = {"episodes_per_scene": int(ev.episodes_per_scene), "k": None if ev.k is None else int(ev.k),
+            "seed": int(ev.seed), "action_scale": float(ev.action_scale), "figures": int(ev.figures),
+            "video": bool(ev.video), "num_envs": None if ev.num_envs is None else int(ev.num_envs)}
+    if opts["episodes_per_scene"] < 1:
+        raise ConfigError(f"eval.episodes_per_scene must be >= 1, got {opts['episodes_per_scene']}")
+    if not 0 < opts["action_scale"] <= 1:
+        raise ConfigError(f"eval.action_scale must be in (0, 1], got {opts['action_scale']}")
+    if opts["k"] is not None and not 1 <= opts["k"] <= num_categories:
+        raise ConfigError(f"eval.k must be in 1..{num_categories} (null: spread over task.k_min..k_max), "
+                          f"got {opts['k']}")
+    if opts["figures"] < 0 or (opts["num_envs"] is not None and opts["num_envs"] < 1):
+        raise ConfigError("eval.figures must be >= 0 and eval.num_envs >= 1")
+    return opts
+
+
+def run(cfg, run_dir: Path) -> dict:
+    """The `mosab eval` job: episodes.csv, summary.json, tables, the JSON line."""
+    from mosab.agents.base import check_choice, make_agent
+    from mosab.task.core import build_task
+    from mosab.task.episodes import episode_set
+
+    check_choice(cfg)
+    opts = _eval_options(cfg.eval, int(cfg.task.num_categories))
+    task = build_task(cfg, num_envs=opts["num_envs"])
+    agent = make_agent(cfg, task)
+    name = cfg.agent.name if cfg.get("agent") is not None else f"checkpoint:{cfg.checkpoint}"
+    split = str(cfg.scenes.get("split", ""))
+    episodes = episode_set(task.world.scenes, task.task_cfg, opts["episodes_per_scene"], opts["seed"], opts["k"])
+    chosen = np.unique(np.linspace(0, len(episodes) - 1, opts["figures"]).round().astype(int)) if opts["figures"] else []
+    t0 = time.perf_counter()
+    df = run_episodes(agent, task, episodes, action_scale=opts["action_scale"], figure_episodes=chosen,
+                      out_dir=run_dir, video=opts["video"], split=split)
+    wall = time.perf_counter() - t0
+    summary = {"agent": name, "source": str(cfg.scenes.source), "split": split, **summarize(df),
+               "wall_s": round(wall, 2), "episodes_per_s": round(len(df) / wall, 3),
+               "env_steps_per_s": round(float(df["steps"].sum()) / wall, 1), "num_envs": task.num_envs}
+    io.atomic_write(run_dir / "episodes.csv", lambda p: df.to_csv(p, index=False))
+    io.write_json(run_dir / "summary.json", summary)
+    print(format_table(df, f"{name} on {summary['source']} {split}: {len(df)} episodes (percent)"))
+    print()
+    print(format_scenes(df))
+    print(f"\n{len(df)} episodes in {wall:.1f} s: {summary['episodes_per_s']:.2f} episodes/s, "
+          f"{summary['env_steps_per_s']:.0f} env-steps/s on {task.num_envs} envs -> {run_dir}")
+    print(json.dumps({k: v for k, v in summary.items() if k != "per_scene"}, sort_keys=True))
+    return summary

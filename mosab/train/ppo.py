@@ -1,0 +1,242 @@
+"""``mosab train``: PPO on torchrl with a shared map encoder and a prediction head.
+
+One readable loop (after CleanRL's ppo_continuous_action and torchrl's PPO
+recipe): collect ``rollout_steps`` from the batched env with the current policy,
+estimate advantages with GAE from the values stored during the rollout, then
+``epochs`` passes of minibatch updates of L_ppo + lambda * L_pred, the encoder
+run once per minibatch (ClipPPOLoss is given only the heads).
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value.functional import vec_generalized_advantage_estimate
+
+from mosab import io
+from mosab.agents.actions import LOG_PROB, POLICY_ACTION
+from mosab.agents.policy import SearchModel, build_model
+from mosab.errors import ConfigError
+from mosab.registry import get
+from mosab.task.core import build_task
+from mosab.task.torchrl_env import MultiObjectSearchEnv
+from mosab.train import checkpoint
+from mosab.train.logger import CsvLog, Progress
+
+LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
+
+
+def run(cfg, run_dir: Path):
+    return Trainer(cfg, Path(run_dir)).train()
+
+
+class Trainer:
+    def __init__(self, cfg, run_dir: Path):
+        self.cfg, self.run_dir, t = cfg, run_dir, cfg.train
+        torch.set_num_threads(int(t.threads))
+        numba.set_num_threads(max(1, min(int(t.threads), numba.config.NUMBA_NUM_THREADS)))
+        self.device = torch.device(cfg.device)
+        self.curriculum = get("curriculum", cfg.curriculum.name)(
+            seed=int(cfg.seed), **{k: v for k, v in cfg.curriculum.items() if k != "name"})
+        self.grad_stop = get("grad_stop", cfg.grad_stop.name)
+        self.task = build_task(cfg)
+        self.task.episode_mode = self.curriculum.draw
+        self.env = MultiObjectSearchEnv(self.task)
+        tc = self.task.task_cfg
+        self.model: SearchModel = build_model(cfg, self.task.observe(), self.task.num_bins, tc.history,
+                                              tc.num_categories)
+        self.modules = self.model.modules().to(self.device)
+        if bool(t.channels_last):
+            self.model.encoder.to(memory_format=torch.channels_last)
+        self.loss = ClipPPOLoss(self.model.actor, self.model.critic, clip_epsilon=float(t.clip),
+                                entropy_coeff=float(t.entropy), critic_coeff=float(t.value_coef),
+                                loss_critic_type="l2", normalize_advantage=True)
+        self.loss.set_keys(action=POLICY_ACTION, sample_log_prob=LOG_PROB)
+        params = list({id(p): p for p in self.modules.parameters()}.values())
+        fused = bool(t.fused_adam) and all(p.is_floating_point() for p in params)
+        self.optim = torch.optim.Adam(params, lr=float(t.lr), eps=float(t.adam_eps), fused=fused)
+        self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
+        self.env_steps, self.updates = 0, 0
+        self.best_score = -math.inf
+        self.metrics = CsvLog(run_dir / "metrics.csv")
+        self.episodes = CsvLog(run_dir / "episodes.csv")
+        self._td = None
+        self.timers = {"forward": 0.0, "env": 0.0}  # seconds in the rollout, summed (benchmarks)
+
+    # -- acting -----------------------------------------------------------------
+    def _autocast(self):
+        enabled = bool(self.cfg.train.bf16)
+        return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=enabled)
+
+    def act(self, td: TensorDict, temperature: float = 1.0) -> TensorDict:
+        """Encoder, actor, critic and head on ``td`` (no grad); writes the env
+        ``action`` and the ``prediction`` passed back to the env."""
+        m = self.model
+        with self._autocast():
+            m.encoder(td)
+        td["map_feat"] = td["map_feat"].float()
+        m.actor(td)
+        m.critic(td)
+        if m.head is not None:
+            out = m.head(m.head_input(td["map_feat"], td["state"]))
+            td["prediction"] = m.head.distribution(out.float(), temperature)
+            td["pred_correct"] = m.head.accuracy(out.float(), td)
+        td["action"] = m.action.to_env(td[POLICY_ACTION])
+        return td
+
+    def collect(self) -> TensorDict:
+        steps = []
+        td = self._td if self._td is not None else self.env.reset()
+        with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+            for _ in range(int(self.cfg.train.rollout_steps)):
+                t0 = time.perf_counter()
+                self.act(td)
+                t1 = time.perf_counter()
+                td, td_next = self.env.step_and_maybe_reset(td)
+                self.timers["forward"] += t1 - t0
+                self.timers["env"] += time.perf_counter() - t1
+                steps.append(td.exclude("map_feat", "actor_hidden", "loc", "scale", "logits"))
+                td = td_next
+        self._td = td
+        return torch.stack(steps, dim=1)  # [N, T]
+
+    # -- learning -----------------------------------------------------------------
+    def advantages(self, batch: TensorDict) -> None:
+        """GAE from the values stored in the rollout; the critic runs only on the
+        last next-observation and on truncated steps (bootstrap)."""
+        t = self.cfg.train
+        value = batch["state_value"]
+        next_value = torch.cat([value[:, 1:], torch.zeros_like(value[:, :1])], 1)
+        needs = batch["next", "truncated"].squeeze(-1).clone()
+        needs[:, -1] = True
+        if needs.any():
+            nxt = batch["next"][needs].clone()
+            with torch.no_grad(), self._autocast():
+                self.model.encoder(nxt)
+            nxt["map_feat"] = nxt["map_feat"].float()
+            with torch.no_grad():
+                self.model.critic(nxt)
+            next_value[needs] = nxt["state_value"]
+        reward = batch["next", "reward"] * float(t.reward_scale)
+        adv, target = vec_generalized_advantage_estimate(
+            float(t.gamma), float(t.gae_lambda), value, next_value, reward,
+            done=batch["next", "done"], terminated=batch["next", "terminated"], time_dim=-2)
+        batch["advantage"], batch["value_target"] = adv, target
+
+    def update(self, batch: TensorDict) -> dict:
+        t, m = self.cfg.train, self.model
+        flat = batch.exclude("next").reshape(-1)
+        sums: dict[str, float] = {}
+        count = 0
+        for _ in range(int(t.epochs)):
+            for idx in torch.randperm(flat.numel()).split(int(t.minibatch)):
+                if len(idx) < 2:  # BatchNorm needs two samples; one leftover sample is skipped
+                    continue
+                mb = flat[idx].clone()
+                with self._autocast():
+                    m.encoder(mb)
+                feat = mb["map_feat"].float()
+                mb["map_feat"] = feat
+                lv = self.loss(mb)
+                loss = sum(lv[k] for k in LOSS_KEYS)
+                if m.head is not None:
+                    head_feat = self.grad_stop(feat, mb["pred_episode"])
+                    out = m.head(m.head_input(head_feat, mb["state"])).float()
+                    l_pred = m.head.loss(out, mb).mean()
+                    loss = loss + self.head_weight * l_pred
+                    sums["loss_pred"] = sums.get("loss_pred", 0.0) + float(l_pred.detach())
+                if not torch.isfinite(loss):
+                    raise FloatingPointError(f"non-finite loss at update {self.updates}")
+                self.optim.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(self.modules.parameters(), float(t.max_grad_norm))
+                self.optim.step()
+                for k in (*LOSS_KEYS, "entropy", "clip_fraction"):
+                    if k in lv.keys():
+                        sums[k] = sums.get(k, 0.0) + float(lv[k].detach())
+                count += 1
+        return {k: v / max(count, 1) for k, v in sums.items()}
+
+    # -- the loop ---------------------------------------------------------------------
+    def train(self) -> dict:
+        t = self.cfg.train
+        per_update = self.task.num_envs * int(t.rollout_steps)
+        total = int(t.total_steps)
+        if total < per_update:
+            raise ConfigError(f"train.total_steps={total} is below one rollout ({per_update} env steps)")
+        checkpoint.maybe_resume(self)
+        progress = Progress(total, str(t.progress), start=self.env_steps)
+        start = time.perf_counter()
+        while self.env_steps + per_update <= total:
+            t0 = time.perf_counter()
+            self.modules.eval()
+            batch = self.collect()
+            t1 = time.perf_counter()
+            self.advantages(batch)  # still in eval mode: BatchNorm uses its running statistics
+            self.modules.train()
+            stats = self.update(batch)
+            t2 = time.perf_counter()
+            self.env_steps += per_update
+            self.updates += 1
+            self.curriculum.env_steps = self.env_steps
+            row = self._log(batch, stats, t1 - t0, t2 - t1)
+            if int(t.eval_every) and self.updates % int(t.eval_every) == 0:
+                row.update(self.periodic_eval())
+            self.metrics.write(row)
+            if self.updates % int(t.checkpoint_every) == 0 or self.env_steps + per_update > total:
+                checkpoint.save(self, row)
+            progress.update(self.env_steps, row)
+        progress.close()
+        summary = {"env_steps": self.env_steps, "updates": self.updates, "wall_s": round(time.perf_counter() - start, 1),
+                   "best_eval_success": None if self.best_score == -math.inf else self.best_score}
+        io.write_json(self.run_dir / "train_summary.json", summary)
+        return summary
+
+    def _log(self, batch: TensorDict, stats: dict, t_collect: float, t_update: float) -> dict:
+        nxt = batch["next"]
+        done = nxt["done"].squeeze(-1)
+        row = {"update": self.updates, "env_steps": self.env_steps,
+               "sps": round(batch.numel() / (t_collect + t_update), 1),
+               "time_collect_s": round(t_collect, 3), "time_update_s": round(t_update, 3),
+               "curriculum_p": round(self.curriculum.probability(), 4),
+               **{k: round(v, 6) for k, v in stats.items()}}
+        if self.model.head is not None:
+            row["pred_acc"] = round(float(batch["pred_correct"].float().mean()), 4)
+        log_std = [p for n, p in self.model.actor.named_parameters() if n.endswith("log_std")]
+        if log_std:
+            row["action_std"] = round(float(log_std[0].detach().exp().mean()), 4)
+        ended = nxt[done]
+        success = ended["success"].cpu().numpy()
+        pred = ended["pred_episode"].cpu().numpy()
+        self.curriculum.update(success, pred)
+        row["episodes"] = int(len(success))
+        row["success"] = float(success.mean()) if len(success) else float("nan")
+        row["success_gt"] = float(success[~pred].mean()) if (~pred).any() else float("nan")
+        row["success_pred"] = float(success[pred].mean()) if pred.any() else float("nan")
+        row["return_mean"] = float(batch["next", "reward"].sum() / max(self.task.num_envs, 1))
+        for i in range(len(success)):
+            self.episodes.write({"env_steps": self.env_steps, "k": int(ended["k"][i]),
+                                 "num_found": int(ended["num_found"][i]), "success": bool(success[i]),
+                                 "pred_episode": bool(pred[i]), "steps": int(ended["steps"][i]),
+                                 "path_length": round(float(ended["path_length"][i]), 3),
+                                 "collisions": int(ended["collisions"][i]),
+                                 "ref_optimal": round(float(ended["ref_optimal"][i]), 3)})
+        return row
+
+    def periodic_eval(self) -> dict:
+        """Prediction-only, deterministic evaluation on a fixed small episode set; the
+        best checkpoint is chosen by its success."""
+        from mosab.train.periodic import evaluate_training_policy
+
+        result = evaluate_training_policy(self)
+        if result["eval_success"] > self.best_score:
+            self.best_score = result["eval_success"]
+            checkpoint.save(self, result, best=True)
+        return result

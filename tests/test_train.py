@@ -1,0 +1,150 @@
+"""The agent and its trainer: components, curricula, gradient stopping, checkpoints."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_module
+
+from conftest import run_mosab
+from mosab import registry
+from mosab.train import checkpoint
+from mosab.train.ppo import Trainer
+
+
+def config(*overrides: str):
+    with initialize_config_module("mosab.conf", version_base="1.3"):
+        return compose("config", overrides=["command=train", "preset=smoke", *overrides])
+
+
+def trainer(tmp_path: Path, *overrides: str) -> Trainer:
+    return Trainer(config(*overrides), tmp_path)
+
+
+COMPONENT_RUNS = [
+    ("head=goal_polar",), ("head=none",), ("action=diffdrive_tanh",), ("action=discrete",),
+    ("curriculum=gt_only",), ("curriculum=pred_only",), ("curriculum=constant",), ("curriculum=linear",),
+    ("grad_stop=pred_episodes",), ("grad_stop=always",),
+    ("encoder=nature", "obs.coarse_px=40", "obs.fine_px=40"),
+    ("encoder=paper", "obs.coarse_px=40", "obs.fine_px=40", "world.num_envs=2"),
+    ("model.fusion=early",),
+]
+
+
+@pytest.mark.parametrize("overrides", COMPONENT_RUNS, ids=lambda o: " ".join(o))
+def test_every_component_trains_a_few_hundred_steps(tmp_path, overrides):
+    tr = trainer(tmp_path, "train.eval_every=0", *overrides)
+    summary = tr.train()
+    assert summary["env_steps"] >= 256 and (tmp_path / "metrics.csv").is_file()
+    params = [p for p in tr.modules.parameters() if p.requires_grad]
+    assert all(torch.isfinite(p).all() for p in params)
+
+
+def test_all_registered_components_are_covered():
+    covered = " ".join(" ".join(o) for o in COMPONENT_RUNS)
+    for kind, group in (("head", "head"), ("action", "action"), ("curriculum", "curriculum"), ("grad_stop", "grad_stop")):
+        for name in registry.names(kind):
+            default = {"head": "waypoint_bins", "action": "diffdrive_gaussian", "curriculum": "paper",
+                       "grad_stop": "none"}[kind]
+            assert name == default or f"{group}={name}" in covered, (kind, name)
+    assert set(registry.names("encoder")) == {"nature_cnn", "small_cnn", "resnet18"}
+
+
+def test_every_ablation_composes_and_trains(tmp_path):
+    res = run_mosab("-m", "+ablation=glob(*)", "preset=smoke", "train.total_steps=128", "train.eval_every=0",
+                    f"hydra.sweep.dir={tmp_path}/sweep", cwd=tmp_path, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    runs = sorted((tmp_path / "sweep").glob("*/run.json"))
+    arms = {json.loads(p.read_text())["arm"] for p in runs}
+    expected = {p.stem for p in (Path(__file__).parents[1] / "ablations").glob("*.yaml")}
+    assert arms == expected and len(expected) >= 10
+    for p in runs:
+        assert (p.parent / "train_summary.json").is_file()
+
+
+def test_paper_curriculum_schedule():
+    cur = registry.get("curriculum", "paper")(seed=0)
+    assert cur.probability() == pytest.approx(0.16)
+    cur.update(np.zeros(40, bool), np.zeros(40, bool))  # failures: p stays
+    assert cur.probability() == pytest.approx(0.16)
+    cur.update(np.ones(17, bool), np.zeros(17, bool))  # window now 17/32 successes > 50%
+    assert cur.probability() > 0.16
+    p = cur.probability()
+    cur.update(np.ones(3, bool), np.zeros(3, bool))  # fewer than 4 episodes since the last raise
+    assert cur.probability() == pytest.approx(p)
+    cur.update(np.ones(400, bool), np.zeros(400, bool))
+    assert cur.probability() == pytest.approx(0.72)  # capped
+    draws = cur.draw(10_000)
+    assert abs(draws.mean() - 0.72) < 0.02
+    gt_gate = registry.get("curriculum", "paper")(gate="gt", seed=0)
+    gt_gate.update(np.r_[np.ones(40, bool), np.zeros(40, bool)], np.r_[np.zeros(40, bool), np.ones(40, bool)])
+    assert gt_gate.probability() > 0.16  # failing prediction episodes do not hold it back
+    state = cur.state_dict()
+    other = registry.get("curriculum", "paper")(seed=1)
+    other.load_state_dict(state)
+    assert other.probability() == cur.probability() and np.array_equal(other.draw(50), cur.draw(50))
+
+
+def _encoder_grad(tr: Trainer, pred_episode: torch.Tensor) -> list[torch.Tensor]:
+    """Gradient of the prediction loss alone w.r.t. the encoder, per sample."""
+    task = tr.task
+    obs = task.observe()
+    td = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in obs.items()}
+    grads = []
+    for i in range(task.num_envs):
+        tr.optim.zero_grad()
+        mb = {k: v[i:i + 1] for k, v in td.items()}
+        feat = tr.model.encoder.module(mb["coarse_map"], mb["fine_map"])
+        head_feat = tr.grad_stop(feat, pred_episode[i:i + 1])
+        out = tr.model.head(tr.model.head_input(head_feat, mb["state"]))
+        tr.model.head.loss(out, mb).sum().backward()
+        grads.append(sum(p.grad.abs().sum() for p in tr.model.encoder.parameters() if p.grad is not None))
+    return grads
+
+
+def test_gradient_stopping(tmp_path):
+    pred = torch.tensor([True, False, True, False])
+    stop = _encoder_grad(trainer(tmp_path, "grad_stop=pred_episodes", "train.bf16=false"), pred)
+    assert stop[0] == 0 and stop[2] == 0 and stop[1] > 0 and stop[3] > 0
+    flow = _encoder_grad(trainer(tmp_path, "grad_stop=none", "train.bf16=false"), pred)
+    assert all(g > 0 for g in flow)
+    probe = _encoder_grad(trainer(tmp_path, "grad_stop=always", "train.bf16=false"), pred)
+    assert all(g == 0 for g in probe)
+
+
+def test_head_never_sees_the_direction_input(tmp_path):
+    tr = trainer(tmp_path)
+    obs = tr.task.observe()
+    state = torch.from_numpy(obs["state"])
+    feat = torch.randn(state.shape[0], tr.model.encoder.module.out_dim)
+    out = tr.model.head(tr.model.head_input(feat, state))
+    perturbed = state.clone()
+    perturbed[:, tr.task.slots["direction"]] = torch.rand_like(perturbed[:, tr.task.slots["direction"]])
+    assert torch.equal(out, tr.model.head(tr.model.head_input(feat, perturbed)))
+
+
+def test_checkpoint_round_trip_and_resume(tmp_path):
+    tr = trainer(tmp_path, "train.eval_every=0", "train.total_steps=256", "train.checkpoint_every=1")
+    tr.train()
+    st = checkpoint.load(tmp_path / "checkpoints" / "latest.pt")
+    assert st["counters"]["env_steps"] == 256 and "curriculum" in st and "task" in st["rng"]
+    fresh = trainer(tmp_path / "other", "train.eval_every=0")
+    checkpoint.restore(fresh, st)
+    for (k, a), b in zip(tr.modules.state_dict().items(), fresh.modules.state_dict().values()):
+        assert torch.equal(a, b), k
+    assert fresh.env_steps == 256 and fresh.curriculum.probability() == tr.curriculum.probability()
+    # a longer run in the same folder resumes from the checkpoint instead of restarting
+    more = trainer(tmp_path, "train.eval_every=0", "train.total_steps=512", "train.checkpoint_every=1")
+    assert more.train()["env_steps"] == 512
+    assert len(more.metrics.rows) == 4
+
+
+def test_mismatched_checkpoint_names_the_keys(tmp_path):
+    tr = trainer(tmp_path, "train.eval_every=0", "train.total_steps=128", "train.checkpoint_every=1")
+    tr.train()
+    other = trainer(tmp_path / "o", "head=none")
+    with pytest.raises(Exception, match="missing in checkpoint|not in this model"):
+        checkpoint.restore(other, checkpoint.load(tmp_path / "checkpoints" / "latest.pt"))
