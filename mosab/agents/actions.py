@@ -42,9 +42,9 @@ class _Action:
         return action.clamp(-1.0, 1.0)
 
 
-@register("action", "diffdrive_gaussian")
-class DiffDriveGaussian(_Action):
-    """The paper: diagonal Gaussian on (v, w), state-independent std, clipped to [-1, 1]."""
+class _Continuous(_Action):
+    distribution_class: type
+    distribution_kwargs: dict
 
     def __init__(self, log_std_init: float = 0.0, **_):
         self.log_std_init = log_std_init
@@ -52,22 +52,25 @@ class DiffDriveGaussian(_Action):
     def actor(self, body, hidden):
         head = TensorDictModule(_ScaleParam(hidden, 2, self.log_std_init), ["actor_hidden"], ["loc", "scale"])
         return ProbabilisticActor(_seq(body, head), in_keys=["loc", "scale"], out_keys=[POLICY_ACTION],
-                                  distribution_class=IndependentNormal, distribution_kwargs={"tanh_loc": False},
+                                  distribution_class=self.distribution_class,
+                                  distribution_kwargs=dict(self.distribution_kwargs),
                                   return_log_prob=True, log_prob_key=LOG_PROB)
+
+
+@register("action", "diffdrive_gaussian")
+class DiffDriveGaussian(_Continuous):
+    """The paper: diagonal Gaussian on (v, w), state-independent std, clipped to [-1, 1]."""
+
+    distribution_class = IndependentNormal
+    distribution_kwargs = {"tanh_loc": False}
 
 
 @register("action", "diffdrive_tanh")
-class DiffDriveTanh(_Action):
+class DiffDriveTanh(_Continuous):
     """TanhNormal on (v, w): squashed into [-1, 1] without clipping."""
 
-    def __init__(self, log_std_init: float = 0.0, **_):
-        self.log_std_init = log_std_init
-
-    def actor(self, body, hidden):
-        head = TensorDictModule(_ScaleParam(hidden, 2, self.log_std_init), ["actor_hidden"], ["loc", "scale"])
-        return ProbabilisticActor(_seq(body, head), in_keys=["loc", "scale"], out_keys=[POLICY_ACTION],
-                                  distribution_class=TanhNormal, distribution_kwargs={"low": -1.0, "high": 1.0},
-                                  return_log_prob=True, log_prob_key=LOG_PROB)
+    distribution_class = TanhNormal
+    distribution_kwargs = {"low": -1.0, "high": 1.0}
 
 
 @register("action", "discrete")
