@@ -148,3 +148,18 @@ def test_mismatched_checkpoint_names_the_keys(tmp_path):
     other = trainer(tmp_path / "o", "head=none")
     with pytest.raises(Exception, match="missing in checkpoint|not in this model"):
         checkpoint.restore(other, checkpoint.load(tmp_path / "checkpoints" / "latest.pt"))
+
+
+def test_train_then_evaluate_the_checkpoint(tmp_path):
+    run_dir = tmp_path / "run"
+    res = run_mosab("preset=smoke", f"hydra.run.dir={run_dir}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (run_dir / "checkpoints" / "best.pt").is_file()
+    res = run_mosab("eval", f"checkpoint={run_dir}", "preset=smoke", "eval.episodes_per_scene=1",
+                    f"hydra.run.dir={tmp_path}/eval", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    assert summary["episodes"] == 4 and summary["agent"].startswith("checkpoint:")
+    res = run_mosab("eval", f"checkpoint={run_dir}", "preset=smoke", "obs.fine_px=28",
+                    f"hydra.run.dir={tmp_path}/eval2", cwd=tmp_path)
+    assert res.returncode == 2 and "obs.fine_px" in res.stderr  # a mismatching config is named
