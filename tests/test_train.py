@@ -163,3 +163,18 @@ def test_train_then_evaluate_the_checkpoint(tmp_path):
     res = run_mosab("eval", f"checkpoint={run_dir}", "preset=smoke", "obs.fine_px=28",
                     f"hydra.run.dir={tmp_path}/eval2", cwd=tmp_path)
     assert res.returncode == 2 and "obs.fine_px" in res.stderr  # a mismatching config is named
+
+
+def test_inflate_obstacles_grows_walls_into_free_space_only():
+    from mosab.agents.learned import inflate_obstacles
+    from mosab.mapping.palette import Palette
+
+    pal = Palette()
+    img = np.zeros((1, 3, 9, 9), np.uint8)
+    img[0, :, :, :] = np.array(pal.free, np.uint8)[:, None, None]
+    img[0, :, 4, 4] = pal.wall
+    img[0, :, 0, 0] = pal.unexplored
+    out = inflate_obstacles(img, pal, 1.0)
+    wall = (out[0].transpose(1, 2, 0) == np.array(pal.wall)).all(-1)
+    assert wall[3:6, 4].all() and wall[4, 3:6].all() and not wall[0, 0] and not wall[1, 1]
+    assert (inflate_obstacles(img, pal, 0.3) == img).all()

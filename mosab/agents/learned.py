@@ -20,9 +20,10 @@ class LearnedAgent:
     needs_observation = True
 
     def __init__(self, model: SearchModel, deterministic: bool = True, temperature: float = 1.0,
-                 bf16: bool = False):
+                 bf16: bool = False, inflate_m: float = 0.0):
         self.model, self.deterministic = model, deterministic
         self.temperature, self.bf16 = temperature, bf16  # eval.action_scale is applied by run_episodes
+        self.inflate_m = inflate_m
 
     def reset(self, task, env_ids: np.ndarray) -> None:
         task.pred_episode[env_ids] = True  # never the ground truth at evaluation
@@ -30,6 +31,10 @@ class LearnedAgent:
     @torch.no_grad()
     def act(self, task, obs: dict) -> tuple[np.ndarray, np.ndarray | None]:
         m = self.model
+        if self.inflate_m > 0:
+            o = task.obs_cfg
+            obs = {**obs, "coarse_map": inflate_obstacles(obs["coarse_map"], task.palette, self.inflate_m / (o.coarse_m / o.coarse_px)),
+                   "fine_map": inflate_obstacles(obs["fine_map"], task.palette, self.inflate_m / (o.fine_m / o.fine_px))}
         td = TensorDict({k: torch.from_numpy(np.ascontiguousarray(obs[k])) for k in ("coarse_map", "fine_map", "state")},
                         batch_size=[task.num_envs])
         kind = ExplorationType.DETERMINISTIC if self.deterministic else ExplorationType.RANDOM
@@ -44,6 +49,28 @@ class LearnedAgent:
             out = m.head(m.head_input(td["map_feat"], td["state"])).float()
             pred = m.head.distribution(out, self.temperature).numpy()
         return action.astype(np.float64), pred
+
+
+def inflate_obstacles(crops: np.ndarray, palette, radius_px: float) -> np.ndarray:
+    """Grow walls and furniture into free space by ``radius_px`` in uint8 crops
+    [N, 3, S, S] (the deployment knob ``eval.inflate_m``; evaluation only)."""
+    import cv2
+
+    r = int(round(radius_px))
+    if r < 1:
+        return crops
+    obstacle = [palette.wall, palette.shelf, palette.sofa, palette.table, palette.sink, palette.bed, palette.cabinet]
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    hwc = crops.transpose(0, 2, 3, 1)
+    is_obst = np.zeros(hwc.shape[:3], bool)
+    for colour in obstacle:
+        is_obst |= (hwc == np.array(colour, np.uint8)).all(-1)
+    free = (hwc == np.array(palette.free, np.uint8)).all(-1)
+    out = hwc.copy()
+    for n in range(len(crops)):  # a few crops per evaluation step, not a training hot path
+        grown = cv2.dilate(is_obst[n].astype(np.uint8), kernel).astype(bool) & free[n]
+        out[n][grown] = palette.wall
+    return np.ascontiguousarray(out.transpose(0, 3, 1, 2))
 
 
 def load_agent(cfg, task) -> LearnedAgent:
@@ -70,4 +97,4 @@ def load_agent(cfg, task) -> LearnedAgent:
     ev = cfg.eval
     return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
                         temperature=float(ev.get("temperature", 1.0)) * float(ck_cfg.model.head.temperature),
-                        bf16=bool(ck_cfg.train.bf16))
+                        bf16=bool(ck_cfg.train.bf16), inflate_m=float(ev.get("inflate_m", 0.0)))
