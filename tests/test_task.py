@@ -197,3 +197,19 @@ def test_stable_baselines3_ppo_runs_unchanged():
                    task=TaskConfig(max_steps=300))
     model = sb3.PPO("MultiInputPolicy", env, seed=0)  # defaults, unchanged
     model.learn(2000)
+
+
+def test_the_task_runs_on_igibson_floor_plans():
+    from conftest import SHARED_SCENES
+    from mosab.sim.sources import IGibsonSource
+
+    if not SHARED_SCENES.is_dir():
+        pytest.skip("../shared/scenes/igibson not present")
+    task = SearchTask(IGibsonSource(root=SHARED_SCENES, names=["Rs_int", "Merom_0_int"]), TaskConfig(),
+                      WorldConfig(num_envs=2), SMALL, seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        task.step(rng.uniform(-1, 1, (2, 2)))
+    obs = task.observe()
+    assert obs["coarse_map"].any() and task.map.explored_m2(task.world, 0) > 1.0
+    assert (task.ref_optimal > 3.0).all()  # every target >= 3 m geodesic from the start
