@@ -35,19 +35,20 @@ class LearnedAgent:
             o = task.obs_cfg
             obs = {**obs, "coarse_map": inflate_obstacles(obs["coarse_map"], task.palette, self.inflate_m / (o.coarse_m / o.coarse_px)),
                    "fine_map": inflate_obstacles(obs["fine_map"], task.palette, self.inflate_m / (o.fine_m / o.fine_px))}
+        device = next(m.encoder.parameters()).device
         td = TensorDict({k: torch.from_numpy(np.ascontiguousarray(obs[k])) for k in ("coarse_map", "fine_map", "state")},
-                        batch_size=[task.num_envs])
+                        batch_size=[task.num_envs]).to(device)
         kind = ExplorationType.DETERMINISTIC if self.deterministic else ExplorationType.RANDOM
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=self.bf16):
             m.encoder(td)
         td["map_feat"] = td["map_feat"].float()
         with set_exploration_type(kind):
             m.actor(td)
-        action = m.action.to_env(td[POLICY_ACTION]).clamp(-1, 1).numpy()
+        action = m.action.to_env(td[POLICY_ACTION]).clamp(-1, 1).cpu().numpy()
         pred = None
         if m.head is not None:
             out = m.head(m.head_input(td["map_feat"], td["state"])).float()
-            pred = m.head.distribution(out, self.temperature).numpy()
+            pred = m.head.distribution(out, self.temperature).cpu().numpy()
         return action.astype(np.float64), pred
 
 

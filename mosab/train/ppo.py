@@ -48,7 +48,7 @@ class Trainer:
         self.grad_stop = get("grad_stop", cfg.grad_stop.name)
         self.task = build_task(cfg)
         self.task.episode_mode = self.curriculum.draw
-        self.env = MultiObjectSearchEnv(self.task)
+        self.env = MultiObjectSearchEnv(self.task, device=self.device)  # outputs land on the model's device
         tc = self.task.task_cfg
         self.model: SearchModel = build_model(cfg, self.task.observe(), self.task.num_bins, tc.history,
                                               tc.num_categories)
