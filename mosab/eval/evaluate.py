@@ -33,13 +33,12 @@ from mosab import io
 from mosab.errors import ConfigError
 from mosab.eval import figures as fig
 from mosab.eval.metrics import episode_metrics, format_scenes, format_table, summarize
-from mosab.sim import geodesic
 from mosab.task.episodes import Episode
 
 
 class _Run:
     """One evaluation in progress: which episode each env slot runs, its leg
-    distances (for PPL's L*(F)), when each target was found, the path length at
+    distances come from the task (for PPL's L*(F)); when each target was found, the path length at
     the last find, and the rows of the episodes that ended."""
 
     def __init__(self, agent, task, episodes: Sequence[Episode], figure_set: set, video: bool,
@@ -49,7 +48,6 @@ class _Run:
         self.figure_set, self.video, self.out_dir = figure_set, video, out_dir
         self.pending = iter(enumerate(episodes))
         self.episode = np.full(n, -1, np.int64)  # index into the episode list; -1 = idle
-        self.legs: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
         self.found_step = np.full((n, g), -1, np.int64)
         self.path_last_find = np.zeros(n)
         self.t0 = np.zeros(n)
@@ -58,7 +56,7 @@ class _Run:
 
     def deal(self, env_ids: np.ndarray) -> None:
         """Start the next pending episodes in these slots (idle when none is left)."""
-        task, w = self.task, self.task.world
+        task = self.task
         self.episode[env_ids] = -1
         starts = [(int(e), *nxt) for e, nxt in zip(env_ids, self.pending)]
         if not starts:
@@ -67,8 +65,6 @@ class _Run:
         task.reset(ids, [s[2] for s in starts])
         for e, i, ep in starts:
             self.episode[e] = i
-            self.legs[e] = geodesic.leg_distances(w.fields[e, : ep.k, : w.h[e], : w.w[e]], ep.start[:2],
-                                                  np.array(ep.targets), w.config.cell_m, tuple(w.origin[e]))
             self.found_step[e] = -1
             self.path_last_find[e] = 0.0
             self.t0[e] = time.perf_counter()
@@ -102,7 +98,7 @@ class _Run:
         i = int(self.episode[e])
         ep = self.episodes[i]
         scene = w.scenes[ep.scene_index].name
-        d0, D = self.legs[e]
+        d0, D = task.legs[e]
         found_step = self.found_step[e, : ep.k]
         m = episode_metrics(d0, D, found_step >= 0, float(w.path_length[e]), float(self.path_last_find[e]))
         end = "success" if m["success"] else ("collisions" if terminated else "steps")

@@ -68,6 +68,8 @@ class SearchTask:
         self.dist = np.zeros((n, g), np.float64)  # geodesic robot -> each goal, this step
         self.ref_optimal = np.zeros(n)  # shortest open tour through all targets (SPL)
         self.ref_greedy = np.zeros(n)  # nearest-first tour (SPL_greedy)
+        #: per env, geodesic legs of its episode: d0 [k] start -> target, D [k, k] target -> target
+        self.legs: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
         self.pred_episode = np.zeros(n, bool)  # True: the direction input is the agent's own prediction
         #: called at every reset with the number of new episodes -> their kinds (the curriculum)
         self.episode_mode: Callable[[int], np.ndarray] | None = None
@@ -124,6 +126,7 @@ class SearchTask:
         self.episodes[e] = ep
         d0, D = geodesic.leg_distances(w.fields[e, : ep.k, : w.h[e], : w.w[e]], ep.start[:2], np.array(ep.targets),
                                        w.config.cell_m, tuple(w.origin[e]))
+        self.legs[e] = (d0, D)
         self.ref_optimal[e] = geodesic.shortest_tour(d0, D)[0]
         self.ref_greedy[e] = geodesic.greedy_tour(d0, D)[0]
 
