@@ -6,14 +6,19 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench clean
+.PHONY: run test bench world clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet -e ".[test,parallel,slurm,sb3]"
 	touch $(STAMP)
 
+# the quickstart study: 2 learned arms trained side by side, 2 baselines, the report
 run: $(STAMP)
+	$(BIN)/mosab -m +ablation=ours,map_only,sgolam,oracle preset=quickstart hydra/launcher=parallel
+	@echo "report: reports/quickstart/report.md"
+
+world: $(STAMP)
 	$(BIN)/mosab show world
 
 test: $(STAMP)

@@ -115,7 +115,22 @@ show:
   steps: 600             # rollout length per scene
   scene_index: 0         # `mosab show scene`: which scene of the source
 
+report:                  # `mosab report <folders> [name=...]`, and after every `mosab -m` study
+  auto: true             # write the report when a multirun of `mosab train` ends (Hydra callback)
+  name: null             # reports/<name>/; null: the sweep folder's name
+  out: reports
+  runs: []               # set by `mosab report <folder> ...`
+  reference: ours        # the arm every other arm is compared with on the same episodes
+  note: ""               # a line quoted under the title (e.g. the training budget)
+  resamples: 10000       # bootstrap resamples over seeds (tables)
+  paired_resamples: 2000 # two-level bootstrap of the paired comparisons
+  seed: 0                # the bootstrap's seed: the report is a pure function of the run folders
+  trajectories: 4        # episodes in the trajectory grid (from eval.figures of each arm)
+
 hydra:
+  callbacks:
+    report:
+      _target_: mosab.report.callback.ReportCallback
   run:
     dir: runs/${command}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:

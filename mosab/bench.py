@@ -1,4 +1,5 @@
-"""``mosab bench <what>``: speed measurements that end with one JSON line on stdout.
+"""``mosab bench <what>``: speed measurements that end with one JSON line on stdout
+(and ``mosab bench fuzz``: the world's invariants over ``bench.steps`` random env steps).
 
 Figures are medians over ``bench.repeats`` runs measured side by side in one
 process; the machine is shared and noisy, so compare ratios from the same run.
@@ -18,7 +19,7 @@ from mosab.errors import ConfigError
 
 
 def run(cfg, run_dir):
-    benches = {"world": bench_world, "env": bench_env, "train": bench_train}
+    benches = {"world": bench_world, "env": bench_env, "train": bench_train, "fuzz": bench_fuzz}
     if cfg.what not in benches:
         raise ConfigError(f"unknown benchmark {cfg.what!r}; choose one of: {', '.join(benches)} (mosab bench <what>)")
     _set_threads(int(cfg.bench.threads))
@@ -216,3 +217,27 @@ def bench_train(cfg) -> dict:
             "share_forward": round(trainer.timers["forward"] / wall, 3),
             "share_update": round(t_update / wall, 3),
             "hours_per_4_5M_steps": round(4.5e6 / (steps / wall) / 3600, 2)}
+
+
+def bench_fuzz(cfg) -> dict:
+    """Random rollouts in every scene source (procedural train and test, the iGibson
+    floor plans when present) with the world's invariants checked (:mod:`mosab.fuzz`):
+    ``bench.steps`` env steps in all, ``world.num_envs`` envs per source."""
+    from mosab.errors import SceneError
+    from mosab.fuzz import fuzz
+    from mosab.sim.sources import IGibsonSource, ProceduralSource
+    from mosab.sim.world import WorldConfig
+
+    world = WorldConfig.from_dict(OmegaConf.to_container(cfg.world, resolve=True))
+    sources = {f"procedural-{split}": ProceduralSource(split, num_scenes=1000, base_seed=int(cfg.seed),
+                                                       cell_m=world.cell_m, robot_radius_m=world.robot.radius_m)
+               for split in ("train", "test")}
+    try:
+        sources["igibson-train"] = IGibsonSource(cell_m=world.cell_m)
+    except SceneError:  # ../shared is optional
+        pass
+    t0 = time.perf_counter()
+    out = fuzz(sources, int(cfg.bench.steps), world, seed=int(cfg.seed))
+    wall = time.perf_counter() - t0
+    out.update(wall_s=round(wall, 1), env_steps_per_s=round(out["steps"] / wall, 1))
+    return out

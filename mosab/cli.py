@@ -13,10 +13,11 @@ from pathlib import Path
 
 #: command -> (module:function run as the Hydra job, one-line help)
 COMMANDS = {
-    "train": ("mosab.train.ppo:run", "train the agent with PPO (the default command)"),
+    "train": ("mosab.study:run_arm", "train the agent with PPO, then evaluate it on seen and unseen scenes (the default command)"),
     "eval": ("mosab.eval.evaluate:run", "evaluate an agent (`agent=sgolam|oracle|random` or `checkpoint=<run>`) on fixed episodes"),
     "bench": ("mosab.bench:run", "measure speed; `mosab bench world` ends with one JSON line"),
     "show": ("mosab.show:run", "draw pictures: `mosab show scene` (one scene), `mosab show world` (the world tour)"),
+    "report": ("mosab.report.build:run", "write reports/<name>/report.md from run folders: `mosab report <folder> ... [name=x]`"),
     "resume": (None, "continue a training run from its last checkpoint: `mosab resume <run_dir>`"),
     "list": (None, "list the registered components of every kind"),
 }
@@ -44,7 +45,20 @@ def main(argv: list[str] | None = None) -> int:
     what = None
     if command in TAKES_WHAT and args and "=" not in args[0] and not args[0].startswith("-"):
         what = args.pop(0)
+    if command == "report":
+        args = _report_args(args)
     return run_job(command, what, args)
+
+
+def _report_args(args: list[str]) -> list[str]:
+    """`mosab report <folder> ... [name=x]` -> Hydra overrides of the ``report`` node."""
+    folders = [a for a in args if "=" not in a and not a.startswith("-")]
+    rest = [f"report.{a}" if a.split("=")[0] in ("name", "out", "reference", "note") else a
+            for a in args if a not in folders]
+    if not folders:
+        return rest
+    quoted = ",".join("'" + str(Path(f).resolve()).replace("'", "\\'") + "'" for f in folders)
+    return [*rest, f"report.runs=[{quoted}]"]
 
 
 #: Hydra flags that take a value (`--info` takes an optional one)
@@ -75,38 +89,66 @@ def _looks_like_command(arg: str) -> bool:
 
 
 def run_job(command: str, what: str | None, overrides: list[str]) -> int:
-    """Run ``command`` as a Hydra app (single run or ``-m`` multirun)."""
+    """Run ``command`` as a Hydra app (single run or ``-m`` multirun).  Hydra's
+    composition errors (an unknown group option or ablation, an override it cannot
+    apply, a config naming an untrusted callable) exit 2 with its message on one line."""
+    import os
+
     import hydra
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from mosab import guard
+    from mosab.errors import MosabError
 
     module, _, func = COMMANDS[command][0].partition(":")
     extra = [f"command={command}"] + ([f"what={what}"] if what else [])
+    in_job = []  # non-empty while a job runs: its exceptions are its own, not composition errors
 
     @hydra.main(config_path="pkg://mosab.conf", config_name="config", version_base="1.3")
     def job(cfg):
-        return _run(getattr(importlib.import_module(module), func), cfg)
+        in_job.append(True)
+        result = _run(getattr(importlib.import_module(module), func), cfg)
+        in_job.pop()
+        return result
 
-    argv0 = sys.argv[0]
+    argv0, full_error = sys.argv[0], os.environ.get("HYDRA_FULL_ERROR")
     flags, overrides = _split_flags(overrides)
     sys.argv = [argv0, *flags, *extra, *overrides]  # argparse wants the overrides in one run
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra raises its errors instead of printing them and exiting 1
     try:
-        job()
+        with guard.trusted_targets():
+            job()
+    except (HydraException, OmegaConfBaseException, MosabError) as err:
+        if in_job:
+            raise
+        _fail(guard.one_line(err))
     finally:
         sys.argv = [argv0]
+        if full_error is None:
+            os.environ.pop("HYDRA_FULL_ERROR", None)
+        else:
+            os.environ["HYDRA_FULL_ERROR"] = full_error
     return 0
 
 
 def _run(task, cfg):
-    """Shared prologue of every job: guards, run.json, seeding; user errors -> exit 2."""
+    """Shared prologue of every job: guards, run.json, seeding; user errors -> exit 2
+    (a diverged training run 3, one stopped by SIGTERM 143)."""
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
-    from mosab import io, runinfo
-    from mosab.errors import MosabError
+    from mosab import guard, io, runinfo
+    from mosab.errors import MosabError, Stopped
 
     if isinstance(cfg.get("ablation"), (str, int, float)):
         # Hydra turns `+ablation=x` into a plain string key when the ablation group
         # is not on the search path: never run the base config under an ablation's name.
         _fail(f"ablation {cfg.ablation!r} was not applied: the `ablation` config group was not found")
+    try:
+        guard.check_types(cfg)
+    except MosabError as err:
+        _fail(str(err))
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     choices = OmegaConf.to_container(hc.runtime.choices)
@@ -117,13 +159,13 @@ def _run(task, cfg):
     runinfo.seed_everything(int(cfg.seed))
     try:
         return task(cfg, run_dir)
-    except MosabError as err:
-        _fail(str(err))
+    except (MosabError, Stopped) as err:
+        _fail(str(err), err.exit_code, "stopped" if isinstance(err, Stopped) else "error")
 
 
-def _fail(message: str) -> int:
-    print(f"mosab: error: {message}", file=sys.stderr)
-    sys.exit(2)
+def _fail(message: str, code: int = 2, kind: str = "error") -> int:
+    print(f"mosab: {kind}: {message}", file=sys.stderr)
+    sys.exit(code)
 
 
 def resume(args: list[str]) -> int:
@@ -131,7 +173,7 @@ def resume(args: list[str]) -> int:
     from omegaconf import OmegaConf
 
     from mosab import io, runinfo
-    from mosab.errors import MosabError
+    from mosab.errors import MosabError, Stopped
 
     if len(args) != 1:
         return _fail("usage: mosab resume <run_dir>")
@@ -144,12 +186,12 @@ def resume(args: list[str]) -> int:
         return _fail(f"{str(run_dir)!r} is a `{cfg.get('command')}` run; only training runs resume")
     info = runinfo.run_info(int(cfg.seed), {"command": "resume", "run_dir": str(run_dir)})
     io.write_json(run_dir / f"resume-{info['start_time'].replace(':', '')}.json", info)
-    from mosab.train.ppo import run
+    from mosab.study import run_arm
 
     try:
-        print(run(cfg, run_dir))
-    except MosabError as err:
-        return _fail(str(err))
+        run_arm(cfg, run_dir)  # the rest of the training, then the arm's evaluation
+    except (MosabError, Stopped) as err:
+        return _fail(str(err), err.exit_code, "stopped" if isinstance(err, Stopped) else "error")
     return 0
 
 

@@ -105,3 +105,31 @@ def test_shared_scene_pixel_convention():
     cell = scene.world_to_cell(np.array([(bcol - side / 2) * 0.01, (brow - side / 2) * 0.01]))
     inside = (0 <= cell[0] < scene.shape[0]) and (0 <= cell[1] < scene.shape[1])
     assert not inside or not scene.traversable[tuple(cell)]
+
+
+@needs_igibson
+def test_mixed_source_draws_parts_by_weight_and_switches_split():
+    from mosab.sim.sources import make_source
+
+    parts = {"procedural": {"source": "procedural", "num_scenes": 10, "weight": 0.5},
+             "igibson": {"source": "igibson", "root": str(SHARED_SCENES), "optional": True, "weight": 0.5}}
+    mix = make_source({"source": "mix", "split": "train", "parts": parts}, 0.033, 0.18)
+    assert len(mix) == 10 + 8 and mix[10].name == mix.names[10] and mix.names[0] == "procedural-train-0000"
+    drawn = mix.sample_indices(np.random.default_rng(0), 4000)
+    assert 0.45 < (drawn >= 10).mean() < 0.55 and drawn.min() >= 0 and drawn.max() < 18
+    with pytest.warns(UserWarning, match="left out"):  # ../shared holds the 8 training floor plans only
+        test = make_source({"source": "mix", "split": "test", "parts": parts}, 0.033, 0.18)
+    assert test.names[0] == "procedural-test-0000" and not set(test.names) & set(mix.names)
+
+
+def test_mixed_source_leaves_out_a_missing_optional_part(tmp_path):
+    from mosab.sim.sources import make_source
+
+    parts = {"procedural": {"source": "procedural", "num_scenes": 3},
+             "igibson": {"source": "igibson", "root": str(tmp_path / "absent"), "optional": True}}
+    with pytest.warns(UserWarning, match="optional part 'igibson' left out"):
+        mix = make_source({"source": "mix", "parts": parts}, 0.033, 0.18)
+    assert len(mix) == 3
+    parts["igibson"]["optional"] = False
+    with pytest.raises(SceneError, match="scenes.parts.igibson"):
+        make_source({"source": "mix", "parts": parts}, 0.033, 0.18)

@@ -61,8 +61,10 @@ def test_every_ablation_composes_and_trains(tmp_path):
     arms = {json.loads(p.read_text())["arm"] for p in runs}
     expected = {p.stem for p in (Path(__file__).parents[1] / "ablations").glob("*.yaml")}
     assert arms == expected and len(expected) >= 10
-    for p in runs:
-        assert (p.parent / "train_summary.json").is_file()
+    for p in runs:  # learned arms train; baseline arms (agent=...) are only evaluated; all are evaluated
+        learned = json.loads(p.read_text())["choices"]["agent"] is None
+        assert (p.parent / "train_summary.json").is_file() == learned, p
+        assert all((p.parent / "eval" / b / "episodes.csv").is_file() for b in ("seen", "unseen")), p
 
 
 def test_paper_curriculum_schedule():
@@ -130,7 +132,7 @@ def test_checkpoint_round_trip_and_resume(tmp_path):
     tr = trainer(tmp_path, "train.eval_every=0", "train.total_steps=256", "train.checkpoint_every=1")
     tr.train()
     st = checkpoint.load(tmp_path / "checkpoints" / "latest.pt")
-    assert st["counters"]["env_steps"] == 256 and "curriculum" in st and "task" in st["rng"]
+    assert st["counters"]["env_steps"] == 256 and "curriculum" in st and "rng" in st["env"]["world"]
     fresh = trainer(tmp_path / "other", "train.eval_every=0")
     checkpoint.restore(fresh, st)
     for (k, a), b in zip(tr.modules.state_dict().items(), fresh.modules.state_dict().values()):
@@ -159,7 +161,7 @@ def test_train_then_evaluate_the_checkpoint(tmp_path):
                     f"hydra.run.dir={tmp_path}/eval", cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]
     summary = json.loads(res.stdout.strip().splitlines()[-1])
-    assert summary["episodes"] == 4 and summary["agent"].startswith("checkpoint:")
+    assert summary["episodes"] == 2 and summary["agent"].startswith("checkpoint:")  # smoke: eval.num_scenes=2
     res = run_mosab("eval", f"checkpoint={run_dir}", "preset=smoke", "obs.fine_px=28",
                     f"hydra.run.dir={tmp_path}/eval2", cwd=tmp_path)
     assert res.returncode == 2 and "obs.fine_px" in res.stderr  # a mismatching config is named

@@ -11,3 +11,11 @@ inflate_m: 0.0           # learned agents: obstacles in the map they see inflate
 temperature: 1.0         # learned agents: softmax temperature of the waypoint prediction
 figures: 0               # N: final-map PNGs of N episodes spread over the set -> <run>/figures/
 video: false             # with figures: also an mp4 of each of those episodes
+num_scenes: null         # the first N scenes of the split (null: all of them)
+# A study arm (`mosab train`, and `mosab train agent=<name>` for a baseline arm)
+# evaluates its best checkpoint after training on each split below; the report
+# has one block per split.  `task` overrides the training task for these
+# evaluations, e.g. {k_max: 6, max_steps: 3500} for the paper's protocol.
+after_train: true
+splits: {seen: train, unseen: test}   # block name -> scenes.split
+task: {}

@@ -21,3 +21,6 @@ train:
   eval_scenes: 2
   checkpoint_every: 2
   bf16: false
+eval:
+  num_scenes: 2
+  episodes_per_scene: 2

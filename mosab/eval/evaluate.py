@@ -116,7 +116,7 @@ class _Run:
 
 def run_episodes(agent, task, episodes: Sequence[Episode], *, action_scale: float = 1.0,
                  figure_episodes: Sequence[int] = (), out_dir: Path | None = None, video: bool = False,
-                 split: str = "") -> pd.DataFrame:
+                 split: str = "", progress: str = "false", label: str = "") -> pd.DataFrame:
     """Run ``agent`` on every episode of ``episodes`` and return one row per
     episode (in list order).
 
@@ -128,21 +128,26 @@ def run_episodes(agent, task, episodes: Sequence[Episode], *, action_scale: floa
     ``episode_mode`` says; it is restored afterwards), never the ground truth.
     ``action_scale`` multiplies every action (a deployment knob).
     ``figure_episodes``: indices whose final map (and with ``video`` an mp4)
-    go to ``out_dir/figures``."""
+    go to ``out_dir/figures``.  ``progress``: auto | true | false (a bar on stderr)."""
+    from mosab.train.logger import Progress
+
     if not episodes:
         return pd.DataFrame()
     figure_set = {int(i) for i in figure_episodes} if out_dir is not None else set()
     run = _Run(agent, task, episodes, figure_set, video, out_dir, split)
     mode, task.episode_mode = task.episode_mode, lambda count: np.ones(count, bool)
     task.pred_episode[:] = True
+    bar = Progress(len(episodes), progress, label=label, unit="episodes/s")
     try:
         run.deal(np.arange(task.num_envs))
         while (run.episode >= 0).any():
             done = run.step(action_scale)
             if len(done):
                 run.deal(done)
+                bar.update(len(run.rows))
     finally:
         task.episode_mode = mode
+        bar.close()
     return pd.DataFrame(run.rows).sort_values("episode", kind="stable").reset_index(drop=True)
 
 
@@ -163,11 +168,12 @@ def _eval_options(ev, num_categories: int) -> dict:
     return opts
 
 
-def run(cfg, run_dir: Path) -> dict:
-    """The `mosab eval` job: episodes.csv, summary.json, tables, the JSON line."""
+def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
+    """Evaluate the agent of ``cfg`` (``agent=`` or ``checkpoint=``) on its fixed
+    episode set; writes ``out_dir/episodes.csv`` and ``summary.json`` and returns the summary."""
     from mosab.agents.base import check_choice, make_agent
     from mosab.task.core import build_task
-    from mosab.task.episodes import episode_set
+    from mosab.task.episodes import SceneSubset, episode_set
 
     check_choice(cfg)
     opts = _eval_options(cfg.eval, int(cfg.task.num_categories))
@@ -175,21 +181,32 @@ def run(cfg, run_dir: Path) -> dict:
     agent = make_agent(cfg, task)
     name = cfg.agent.name if cfg.get("agent") is not None else f"checkpoint:{cfg.checkpoint}"
     split = str(cfg.scenes.get("split", ""))
-    episodes = episode_set(task.world.scenes, task.task_cfg, opts["episodes_per_scene"], opts["seed"], opts["k"])
+    scenes = task.world.scenes
+    if cfg.eval.get("num_scenes") is not None:
+        scenes = SceneSubset(scenes, int(cfg.eval.num_scenes))
+    episodes = episode_set(scenes, task.task_cfg, opts["episodes_per_scene"], opts["seed"], opts["k"])
     chosen = np.unique(np.linspace(0, len(episodes) - 1, opts["figures"]).round().astype(int)) if opts["figures"] else []
     t0 = time.perf_counter()
     df = run_episodes(agent, task, episodes, action_scale=opts["action_scale"], figure_episodes=chosen,
-                      out_dir=run_dir, video=opts["video"], split=split)
+                      out_dir=out_dir, video=opts["video"], split=split, label=label,
+                      progress=str(cfg.train.get("progress", "auto")))
     wall = time.perf_counter() - t0
     summary = {"agent": name, "source": str(cfg.scenes.source), "split": split, **summarize(df),
                "wall_s": round(wall, 2), "episodes_per_s": round(len(df) / wall, 3),
                "env_steps_per_s": round(float(df["steps"].sum()) / wall, 1), "num_envs": task.num_envs}
-    io.atomic_write(run_dir / "episodes.csv", lambda p: df.to_csv(p, index=False))
-    io.write_json(run_dir / "summary.json", summary)
-    print(format_table(df, f"{name} on {summary['source']} {split}: {len(df)} episodes (percent)"))
-    print()
-    print(format_scenes(df))
-    print(f"\n{len(df)} episodes in {wall:.1f} s: {summary['episodes_per_s']:.2f} episodes/s, "
-          f"{summary['env_steps_per_s']:.0f} env-steps/s on {task.num_envs} envs -> {run_dir}")
+    io.atomic_write(Path(out_dir) / "episodes.csv", lambda p: df.to_csv(p, index=False))
+    io.write_json(Path(out_dir) / "summary.json", summary)
+    if not quiet:
+        print(format_table(df, f"{name} on {summary['source']} {split}: {len(df)} episodes (percent)"))
+        print()
+        print(format_scenes(df))
+        print(f"\n{len(df)} episodes in {wall:.1f} s: {summary['episodes_per_s']:.2f} episodes/s, "
+              f"{summary['env_steps_per_s']:.0f} env-steps/s on {task.num_envs} envs -> {out_dir}")
+    return summary
+
+
+def run(cfg, run_dir: Path) -> dict:
+    """The `mosab eval` job: episodes.csv, summary.json, tables, the JSON line."""
+    summary = evaluate(cfg, run_dir)
     print(json.dumps({k: v for k, v in summary.items() if k != "per_scene"}, sort_keys=True))
     return summary

@@ -149,6 +149,18 @@ class SemanticMap:
             for lv in range(1, NUM_LEVELS):
                 _pool_level(self.levels[lv], self.levels[lv - 1], priority)
 
+    def state_dict(self) -> dict:
+        """The cell codes (uint8) and the seen flags; the pooled levels are recomputed on load."""
+        return {"codes": self.codes.copy(), "seen": self.seen.copy()}
+
+    def load_state_dict(self, st: dict) -> None:
+        codes = np.asarray(st["codes"], np.uint8)
+        self.levels = self._allocate(*codes.shape)
+        self.codes[:] = codes
+        for lv in range(1, NUM_LEVELS):
+            _pool_level(self.levels[lv], self.levels[lv - 1], priority)
+        self.seen[:] = st["seen"]
+
     def reset(self, env_ids) -> None:
         """Forget the given envs' maps (all unexplored, nothing seen)."""
         for level in self.levels:

@@ -18,6 +18,8 @@ from mosab.sim.scene import Scene, SceneError, SemanticClass, crop_to_content, d
 
 LAYOUT_FILE = Path("layout") / "floor_trav_no_obj_0.png"
 PNG_CELL_M = 0.01
+#: grey (neither 0 nor 255) pixels tolerated in a layout PNG (the shared Pomaria_0_int has 0.003%)
+MAX_GREY_FRACTION = 0.01
 
 #: The paper's split (iGibson challenge 2020 scenes); only `train` ships in shared/.
 SPLITS = {
@@ -68,6 +70,12 @@ def read_layout_png(path: Path) -> np.ndarray:
         raise SceneError(f"{str(path)!r}: expected an 8-bit grey PNG, got dtype {img.dtype}")
     if img.shape[0] != img.shape[1]:
         raise SceneError(f"{str(path)!r}: expected a square map (origin at the centre), got {img.shape[1]}x{img.shape[0]} px")
+    if img.size and img.max() == 1:
+        raise SceneError(f"{str(path)!r}: a 0/1 mask; expected 0 = blocked, 255 = traversable (multiply it by 255)")
+    grey = np.count_nonzero((img > 0) & (img < 255)) / max(img.size, 1)
+    if grey > MAX_GREY_FRACTION:  # hand-painted edits leave a few grey pixels; a picture has many
+        raise SceneError(f"{str(path)!r}: not a binary traversability map ({grey:.0%} of the pixels are neither "
+                         f"0 nor 255); expected 0 = blocked, 255 = traversable")
     return img
 
 

@@ -4,9 +4,12 @@ A source is an indexable, lazily generated pool of :class:`Scene` objects.
 """
 from __future__ import annotations
 
+import warnings
 from functools import lru_cache
 from pathlib import Path
 from typing import Protocol, Sequence
+
+import numpy as np
 
 from mosab.registry import get, register
 from mosab.sim import igibson
@@ -84,6 +87,66 @@ class IGibsonSource:
     @property
     def names(self) -> list[str]:
         return list(self._names)
+
+
+@register("scene_source", "mix")
+class MixedSource:
+    """Several sources as one pool, e.g. procedural training apartments and the
+    iGibson training floor plans.  Each part is drawn with probability
+    ``weight`` (normalised; default: its share of the scenes).  ``split``
+    applies to every part (so seen/unseen evaluation switches them all); a part
+    with ``optional: true`` whose scene root is missing is left out with a warning."""
+
+    def __init__(self, parts: dict, split: str = "train", cell_m: float = 0.033, robot_radius_m: float = 0.18,
+                 **_ignored):
+        if not parts:
+            raise SceneError("scenes=mix needs scenes.parts, e.g. {procedural: {source: procedural}, ...}")
+        self.parts, weights = [], []
+        for name, part in dict(parts).items():
+            opts = dict(part)
+            optional, weight = bool(opts.pop("optional", False)), opts.pop("weight", None)
+            opts["split"] = split
+            try:
+                src = make_source(opts, cell_m, robot_radius_m)
+            except SceneError as err:
+                if not optional:
+                    raise SceneError(f"scenes.parts.{name}: {err}") from None
+                warnings.warn(f"scenes=mix: optional part {name!r} left out: {err}", stacklevel=2)
+                continue
+            self.parts.append(src)
+            weights.append(len(src) if weight is None else float(weight))
+        if not self.parts:
+            raise SceneError("scenes=mix: no part could be loaded")
+        self.offsets = np.cumsum([0] + [len(p) for p in self.parts])
+        w = np.asarray(weights, float)
+        if (w < 0).any() or w.sum() <= 0:
+            raise SceneError(f"scenes=mix: part weights must be >= 0 with a positive sum, got {weights}")
+        self.weights = w / w.sum()
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def __getitem__(self, index: int) -> Scene:
+        index %= len(self)
+        part = int(np.searchsorted(self.offsets, index, side="right") - 1)
+        return self.parts[part][index - int(self.offsets[part])]
+
+    @property
+    def names(self) -> list[str]:
+        return [n for p in self.parts for n in p.names]
+
+    def sample_indices(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """Scene indices for ``count`` training episodes: a part by weight, then a scene uniformly in it."""
+        part = rng.choice(len(self.parts), size=count, p=self.weights)
+        sizes = np.diff(self.offsets)
+        return self.offsets[part] + (rng.random(count) * sizes[part]).astype(np.int64)
+
+
+def sample_scene_indices(scenes, rng: np.random.Generator, count: int) -> np.ndarray:
+    """Scene indices for new training episodes: the source's own rule, else uniform."""
+    if hasattr(scenes, "sample_indices"):
+        return scenes.sample_indices(rng, count)
+    return rng.integers(len(scenes), size=count)
 
 
 def resolve_root(root: str | Path) -> Path:

@@ -68,7 +68,8 @@ class WorldConfig:
             (self.max_goals >= 1, "max_goals must be >= 1"),
             (self.robot.radius_m >= 0, "robot.radius_m must be >= 0"),
             (self.robot.max_linear_mps > 0 and self.robot.max_angular_rps > 0,
-             "robot velocities must be > 0"),
+             f"robot velocities must be > 0, got robot.max_linear_mps={self.robot.max_linear_mps}, "
+             f"max_angular_rps={self.robot.max_angular_rps}"),
             (self.robot.control_hz > 0 and self.robot.substeps >= 1, "control_hz > 0 and substeps >= 1"),
             (self.camera.num_rays >= 2, "camera.num_rays must be >= 2"),
             (0 < self.camera.fov_deg < 360, "camera.fov_deg must be in (0, 360)"),
@@ -192,6 +193,33 @@ class World:
         self.fields = grown(self.fields, 2)
         self.fields_pen = self.fields if share else grown(self.fields_pen, 2)
 
+    def state_dict(self) -> dict:
+        """Everything that changes while stepping, as numpy arrays and plain values.
+        The scene grids and the goals' geodesic fields are not stored: loading
+        copies the scenes again and recomputes the fields (both deterministic)."""
+        return {"scene_index": self.scene_index.copy(), "pose": self.pose.copy(), "collided": self.collided.copy(),
+                "step_dist": self.step_dist.copy(), "collision_count": self.collision_count.copy(),
+                "path_length": self.path_length.copy(), "goal_xy": self.goal_xy.copy(),
+                "num_goals": self.goal_active.sum(1), "buffer": list(self.classes.shape[1:]),
+                "scenes": [self.scene(e).name for e in range(self.num_envs)], "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, st: dict) -> None:
+        n = self.num_envs
+        if len(st["pose"]) != n:
+            raise ValueError(f"world state holds {len(st['pose'])} envs, this world has {n}")
+        hmax, wmax = (max(a, b) for a, b in zip(st["buffer"], self.classes.shape[1:]))
+        if (hmax, wmax) != self.classes.shape[1:]:
+            self._grow(hmax, wmax)  # the same buffer size as when saved
+        self.load_scenes(np.arange(n), np.asarray(st["scene_index"]))
+        names = [self.scene(e).name for e in range(n)]
+        if names != list(st["scenes"]):
+            raise ValueError(f"the scene source differs: env scenes {names[:3]}... vs {list(st['scenes'])[:3]}...")
+        for e in range(n):
+            self.set_goals(e, st["goal_xy"][e, : int(st["num_goals"][e])])
+        for key in ("pose", "collided", "step_dist", "collision_count", "path_length", "goal_xy"):
+            getattr(self, key)[:] = st[key]
+        self.rng.bit_generator.state = st["rng"]
+
     def scene(self, env: int) -> Scene:
         return self.scenes[int(self.scene_index[env])]
 
@@ -264,6 +292,11 @@ class World:
                           s.depth, s.hit_class, s.cells, s.count, s.goal_seen)
         np.clip(s.depth, c.min_range_m, c.max_range_m, out=s.depth)
         return s
+
+    @property
+    def last_scan(self) -> Scan:
+        """The result of the last :meth:`scan` (e.g. the task's, inside its step)."""
+        return self._scan
 
     def ray_angles(self) -> np.ndarray:
         """[R] ray angles relative to the heading (ray 0 leftmost)."""

@@ -33,7 +33,8 @@ class TaskConfig:
             (self.num_categories >= 1, "num_categories must be >= 1"),
             (1 <= self.k_min <= self.k_max, "need 1 <= k_min <= k_max"),
             (self.k_max <= self.num_categories,
-             f"k_max={self.k_max} exceeds the {self.num_categories} target categories"),
+             f"k_max={self.k_max} exceeds the {self.num_categories} target categories; "
+             f"set task.k_max <= {self.num_categories}"),
             (fixed is None or 1 <= fixed <= self.num_categories,
              f"fixed_k must be in 1..{self.num_categories}, got {fixed}"),
             (self.min_start_dist_m >= 0 and self.min_target_sep_m >= 0, "placement distances must be >= 0"),

@@ -21,6 +21,7 @@ from mosab.mapping.crops import egocentric_crops
 from mosab.mapping.palette import Palette
 from mosab.mapping.semantic_map import SemanticMap
 from mosab.sim import geodesic
+from mosab.sim.sources import sample_scene_indices
 from mosab.sim.world import World, WorldConfig
 from mosab.task.config import TaskConfig
 from mosab.task.episodes import Episode, sample_episode
@@ -95,7 +96,7 @@ class SearchTask:
             return
         w = self.world
         if episodes is None:
-            scene_idx = self.rng.integers(len(w.scenes), size=len(env_ids))
+            scene_idx = sample_scene_indices(w.scenes, self.rng, len(env_ids))
             episodes = [sample_episode(w.scenes[int(s)], int(s), self.task_cfg, self.rng) for s in scene_idx]
         w.load_scenes(env_ids, np.array([ep.scene_index for ep in episodes]))
         self.map.sync(w)
@@ -124,11 +125,56 @@ class SearchTask:
         self.wanted[e, : ep.k] = True
         self.k[e] = ep.k
         self.episodes[e] = ep
+        self._set_legs(e, ep)
+
+    def _set_legs(self, e: int, ep: Episode) -> None:
+        """The episode's geodesic legs and reference tours (from the world's goal fields)."""
+        w = self.world
         d0, D = geodesic.leg_distances(w.fields[e, : ep.k, : w.h[e], : w.w[e]], ep.start[:2], np.array(ep.targets),
                                        w.config.cell_m, tuple(w.origin[e]))
         self.legs[e] = (d0, D)
         self.ref_optimal[e] = geodesic.shortest_tour(d0, D)[0]
         self.ref_greedy[e] = geodesic.greedy_tour(d0, D)[0]
+
+    # -- state (checkpoints) ------------------------------------------------------
+    #: per-env arrays that change while stepping (the rest is derived on load)
+    _STATE = ("wanted", "steps", "num_found", "pred_episode", "prev_action", "collided")
+
+    def state_dict(self) -> dict:
+        """The exact state of every env as numpy arrays and plain values: world, map,
+        state history, episode specs and counters, and the episode RNG.  Geodesic
+        fields, leg distances, labels and pooled map levels are not stored but
+        recomputed on load from the scenes and the goals."""
+        return {"world": self.world.state_dict(), "map": self.map.state_dict(), "history": self.history.state_dict(),
+                "episodes": [None if ep is None else _episode_dict(ep) for ep in self.episodes],
+                **{k: getattr(self, k).copy() for k in self._STATE},
+                "prediction": self._prediction, "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, st: dict) -> None:
+        """Continue exactly where :meth:`state_dict` was taken (a task built from the same config)."""
+        if len(st["episodes"]) != self.num_envs:
+            raise ValueError(f"task state holds {len(st['episodes'])} envs, this task has {self.num_envs}")
+        w = self.world
+        w.load_state_dict(st["world"])
+        self.map.load_state_dict(st["map"])
+        self.map.sync(w)
+        self.history.load_state_dict(st["history"])
+        for e, spec in enumerate(st["episodes"]):
+            ep = None if spec is None else Episode(**spec)
+            self.episodes[e] = ep
+            self.category[e] = -1
+            if ep is not None:
+                cats = list(ep.categories) + [c for c, _, _ in ep.distractors]
+                self.category[e, : len(cats)] = cats
+                self.k[e] = ep.k
+                self._set_legs(e, ep)
+        for k in self._STATE:
+            getattr(self, k)[:] = st[k]
+        pred = st.get("prediction")
+        self._prediction = None if pred is None else np.asarray(pred, np.float32)
+        self.rng.bit_generator.state = st["rng"]
+        self.dist = w.goal_distances().astype(np.float64)  # as the last step or reset left them
+        self._update_labels()
 
     # -- stepping ---------------------------------------------------------------
     def step(self, actions: np.ndarray, prediction: np.ndarray | None = None):
@@ -234,6 +280,12 @@ class SearchTask:
                 "success": self.success(), "collisions": w.collision_count.copy(),
                 "path_length": w.path_length.astype(np.float32), "ref_optimal": self.ref_optimal.astype(np.float32),
                 "ref_greedy": self.ref_greedy.astype(np.float32), "pred_episode": self.pred_episode.copy()}
+
+
+def _episode_dict(ep: Episode) -> dict:
+    """An episode spec as plain tuples (checkpoints load with ``weights_only=True``)."""
+    return {"scene_index": int(ep.scene_index), "start": tuple(ep.start), "categories": tuple(ep.categories),
+            "targets": tuple(tuple(t) for t in ep.targets), "distractors": tuple(tuple(d) for d in ep.distractors)}
 
 
 def build_task(cfg, num_envs: int | None = None, seed: int | None = None) -> SearchTask:

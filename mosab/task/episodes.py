@@ -89,3 +89,18 @@ def episode_set(scenes, cfg: TaskConfig, episodes_per_scene: int, seed: int, k: 
         for i in range(episodes_per_scene):
             out.append(sample_episode(scenes[s], s, cfg, rng, int(ks[i % len(ks)])))
     return out
+
+
+class SceneSubset:
+    """The first ``count`` scenes of a source (episode scene indices stay valid)."""
+
+    def __init__(self, scenes, count: int):
+        self.scenes, self.count = scenes, min(int(count), len(scenes))
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __getitem__(self, i: int):
+        if not 0 <= i < self.count:
+            raise IndexError(i)
+        return self.scenes[i]

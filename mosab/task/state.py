@@ -51,6 +51,18 @@ class StateHistory:
         self.collisions = np.zeros((num_envs, history), np.float32)
         self.last_pred = np.full((num_envs, num_bins), 1.0 / num_bins, np.float32)
 
+    #: the ring buffers, all of the history's state
+    FIELDS = ("preds", "n_preds", "poses", "n_poses", "collisions", "last_pred")
+
+    def state_dict(self) -> dict:
+        return {k: getattr(self, k).copy() for k in self.FIELDS}
+
+    def load_state_dict(self, st: dict) -> None:
+        for k in self.FIELDS:
+            if np.shape(st[k]) != getattr(self, k).shape:
+                raise ValueError(f"state history {k}: shape {np.shape(st[k])}, expected {getattr(self, k).shape}")
+            setattr(self, k, np.array(st[k], getattr(self, k).dtype))
+
     def reset(self, env_ids: np.ndarray, xy: np.ndarray) -> None:
         self.preds[env_ids] = 0.0
         self.n_preds[env_ids] = 0

@@ -73,7 +73,12 @@ class MultiObjectSearchEnv(EnvBase):
         else:
             ids = np.arange(n)
         self.task.reset(ids)
-        false = torch.zeros((n, 1), dtype=torch.bool)
+        return self.current()
+
+    def current(self) -> TensorDictBase:
+        """The observation of the task's current state, as a reset returns it, without
+        stepping or resetting (a trainer resuming from a checkpoint continues from it)."""
+        false = torch.zeros((self.task.num_envs, 1), dtype=torch.bool)
         return TensorDict({**self._observation(), "done": false, "terminated": false.clone(),
                            "truncated": false.clone()}, batch_size=self.batch_size, device=self.device)
 

@@ -1,11 +1,17 @@
-"""Checkpoints: model, optimiser, curriculum, every RNG, counters and the log
-position, written atomically; the last few are kept plus the best.
+"""Checkpoints: model, optimiser, curriculum, every RNG, counters, the log
+position and the exact state of every env, written atomically; the last few are
+kept plus the best.
 
-Envs resume at an episode boundary: after loading, every env starts a new
-episode (their scenes and poses are not part of a checkpoint).
+A resumed run continues exactly where the checkpoint was taken (same metrics as
+an uninterrupted run on the same machine and thread count): the envs' state
+(world poses and goals, semantic map codes, state history, episode specs and
+counters, the task's and world's RNGs) is stored as tensors and plain values,
+the pending observation is rebuilt from it, and geodesic fields are recomputed
+from the scenes.  Files load with ``torch.load(weights_only=True)``.
 """
 from __future__ import annotations
 
+import pickle
 import random
 from pathlib import Path
 
@@ -25,9 +31,8 @@ def state(trainer) -> dict:
         "model": trainer.modules.state_dict(),
         "optim": trainer.optim.state_dict(),
         "curriculum": trainer.curriculum.state_dict(),
-        "rng": {"python": _py_state(), "numpy": np.random.get_state()[1].tolist(),
-                "torch": torch.get_rng_state(), "task": task.rng.bit_generator.state,
-                "world": task.world.rng.bit_generator.state},
+        "rng": {"python": _py_state(), "numpy": _np_state(), "torch": torch.get_rng_state()},
+        "env": _tensors(task.state_dict()),
         "counters": {"env_steps": trainer.env_steps, "updates": trainer.updates,
                      "best_score": float(trainer.best_score)},
         "logs": {"metrics": len(trainer.metrics.rows), "episodes": len(trainer.episodes.rows)},
@@ -38,6 +43,33 @@ def state(trainer) -> dict:
 def _py_state():
     version, internal, gauss = random.getstate()
     return [version, list(internal), gauss]
+
+
+def _np_state():
+    name, keys, pos, has_gauss, gauss = np.random.get_state()
+    return [name, keys.tolist(), int(pos), int(has_gauss), float(gauss)]
+
+
+def _tensors(obj):
+    """numpy arrays -> tensors, recursively (``weights_only`` refuses numpy objects)."""
+    if isinstance(obj, np.ndarray):
+        return torch.from_numpy(obj.copy())
+    if isinstance(obj, dict):
+        return {k: _tensors(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_tensors(v) for v in obj]
+    return obj
+
+
+def _arrays(obj):
+    """The inverse of :func:`_tensors`."""
+    if isinstance(obj, torch.Tensor):
+        return obj.numpy()
+    if isinstance(obj, dict):
+        return {k: _arrays(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_arrays(v) for v in obj]
+    return obj
 
 
 def save(trainer, row: dict, best: bool = False) -> Path:
@@ -62,8 +94,15 @@ def load(path: Path) -> dict:
         raise ConfigError(f"checkpoint {str(path)!r} not found")
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as err:  # it names a global: code would run on a full unpickle
+        what = next((line.strip() for line in str(err).splitlines() if "GLOBAL" in line or "global" in line), "")
+        raise ConfigError(f"checkpoint {str(path)!r} refused: it holds pickled objects, not only tensors and plain "
+                          f"values ({what or 'weights_only load failed'}); mosab never runs code from a checkpoint, "
+                          f"use one written by mosab") from None
     except Exception as err:  # a truncated or foreign file
-        raise ConfigError(f"checkpoint {str(path)!r} cannot be read: {type(err).__name__}: {err}") from None
+        first = " ".join(str(err).split()).split(". ")[0]
+        raise ConfigError(f"checkpoint {str(path)!r} cannot be read ({type(err).__name__}: {first}); it is truncated "
+                          f"or not a mosab checkpoint, use another one (checkpoints/step_*.pt)") from None
 
 
 def resolve(path: str | Path, prefer: str = "best") -> Path:
@@ -79,26 +118,33 @@ def resolve(path: str | Path, prefer: str = "best") -> Path:
 
 
 def restore(trainer, st: dict) -> None:
-    """Load a checkpoint's state into a freshly built trainer."""
+    """Load a checkpoint's state into a freshly built trainer (the logs are
+    truncated last, once everything else has loaded)."""
     check_model(trainer.modules, st)
+    if "env" not in st:
+        raise ConfigError("checkpoint predates exact resume (it holds no env state); start a new run folder")
+    try:
+        trainer.task.load_state_dict(_arrays(st["env"]))
+    except (ValueError, KeyError, IndexError) as err:  # envs, scenes or history of another config
+        raise ConfigError(f"checkpoint's env state does not fit this config ({err}); use the run's own config "
+                          f"(`mosab resume <run_dir>`) or a new run folder") from None
+    trainer._td = trainer.env.current()  # the observation the next rollout starts from
     trainer.modules.load_state_dict(st["model"])
     trainer.optim.load_state_dict(st["optim"])
     trainer.curriculum.load_state_dict(st["curriculum"])
     rng = st["rng"]
     version, internal, gauss = rng["python"]
     random.setstate((version, tuple(internal), gauss))
-    np.random.set_state(("MT19937", np.array(rng["numpy"], np.uint32), 624, 0, 0.0))
+    name, keys, pos, has_gauss, gauss = rng["numpy"]
+    np.random.set_state((name, np.array(keys, np.uint32), pos, has_gauss, gauss))
     torch.set_rng_state(rng["torch"])
-    trainer.task.rng.bit_generator.state = rng["task"]
-    trainer.task.world.rng.bit_generator.state = rng["world"]
     c = st["counters"]
     trainer.env_steps, trainer.updates, trainer.best_score = c["env_steps"], c["updates"], c["best_score"]
+    trainer.curriculum.env_steps = trainer.env_steps
     trainer.metrics.load()
     trainer.metrics.truncate(st["logs"]["metrics"])
     trainer.episodes.load()
     trainer.episodes.truncate(st["logs"]["episodes"])
-    trainer.curriculum.env_steps = trainer.env_steps
-    trainer._td = None  # every env starts a new episode
 
 
 def maybe_resume(trainer) -> bool:
@@ -125,4 +171,5 @@ def check_model(modules: torch.nn.Module, st: dict) -> None:
         if shapes:
             parts.append("shape differs: " + ", ".join(f"{k} {got[k]} vs {have[k]}" for k in shapes[:6]))
         raise ConfigError("checkpoint does not match the configured model (" + "; ".join(parts) +
-                          "); evaluate with the checkpoint's own model/obs settings")
+                          "); use the checkpoint's own model/obs settings (its run's .hydra/config.yaml) "
+                          "or a new run folder")

@@ -47,20 +47,23 @@ class Progress:
     """A one-line progress bar with SPS and ETA on stderr, only on a TTY outside CI
     (``train.progress=auto``), or forced on/off."""
 
-    def __init__(self, total: int, mode: str = "auto", start: int = 0):
+    def __init__(self, total: int, mode: str = "auto", start: int = 0, label: str = "", unit: str = "sps"):
         auto = sys.stderr.isatty() and os.environ.get("CI", "").lower() not in ("1", "true")
         self.on = {"auto": auto, "true": True, "false": False}.get(str(mode).lower(), auto)
         self.total, self.start, self.t0 = total, start, time.perf_counter()
+        self.label = f"{label} " if label else ""  # parallel sweep jobs share one terminal
+        self.unit = unit
 
-    def update(self, steps: int, row: dict) -> None:
+    def update(self, steps: int, row: dict | None = None) -> None:
         if not self.on:
             return
         rate = (steps - self.start) / max(time.perf_counter() - self.t0, 1e-9)
         eta = (self.total - steps) / max(rate, 1e-9)
         frac = steps / self.total
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-        extra = f" success {row['success']:.2f}" if row.get("success") == row.get("success") else ""
-        sys.stderr.write(f"\r[{bar}] {steps:,}/{self.total:,} {rate:,.0f} sps ETA {eta / 60:.1f} min{extra}  ")
+        row = row or {}
+        extra = f" success {row['success']:.2f}" if row.get("success", float("nan")) == row.get("success") else ""
+        sys.stderr.write(f"\r{self.label}[{bar}] {steps:,}/{self.total:,} {rate:,.{1 if rate < 10 else 0}f} {self.unit} ETA {eta / 60:.1f} min{extra}  ")
         sys.stderr.flush()
 
     def close(self) -> None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from mosab.agents.learned import LearnedAgent
-from mosab.task.episodes import episode_set
+from mosab.task.episodes import SceneSubset, episode_set
 
 
 def evaluate_training_policy(trainer) -> dict:
@@ -19,7 +19,7 @@ def evaluate_training_policy(trainer) -> dict:
         trainer._eval_task = build_task(cfg, seed=int(cfg.eval.seed))
         scenes = trainer._eval_task.world.scenes
         count = min(int(t.eval_scenes), len(scenes))
-        subset = _Subset(scenes, count)
+        subset = SceneSubset(scenes, count)
         trainer._eval_episodes = episode_set(subset, trainer._eval_task.task_cfg, int(t.eval_episodes_per_scene),
                                              seed=int(cfg.eval.seed))
     agent = LearnedAgent(trainer.model, deterministic=True, bf16=bool(t.bf16))
@@ -28,16 +28,3 @@ def evaluate_training_policy(trainer) -> dict:
     trainer.modules.train()
     return {"eval_success": float(df["success"].mean()), "eval_spl": float(df["spl"].mean()),
             "eval_progress": float(df["progress"].mean()), "eval_episodes": int(len(df))}
-
-
-class _Subset:
-    """The first ``count`` scenes of a source (episode indices stay valid)."""
-
-    def __init__(self, scenes, count: int):
-        self.scenes, self.count = scenes, count
-
-    def __len__(self) -> int:
-        return self.count
-
-    def __getitem__(self, i: int):
-        return self.scenes[i]

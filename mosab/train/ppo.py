@@ -9,6 +9,8 @@ run once per minibatch (ClipPPOLoss is given only the heads).
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
 from pathlib import Path
 
@@ -23,7 +25,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 from mosab import io
 from mosab.agents.actions import LOG_PROB, POLICY_ACTION
 from mosab.agents.policy import SearchModel, build_model
-from mosab.errors import ConfigError
+from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.registry import get
 from mosab.task.core import build_task
 from mosab.task.torchrl_env import MultiObjectSearchEnv
@@ -172,32 +174,57 @@ class Trainer:
         if total < per_update:
             raise ConfigError(f"train.total_steps={total} is below one rollout ({per_update} env steps)")
         checkpoint.maybe_resume(self)
-        progress = Progress(total, str(t.progress), start=self.env_steps)
+        progress = Progress(total, str(t.progress), start=self.env_steps, label=str(self.cfg.arm))
         start = time.perf_counter()
-        while self.env_steps + per_update <= total:
-            t0 = time.perf_counter()
-            self.modules.eval()
-            batch = self.collect()
-            t1 = time.perf_counter()
-            self.advantages(batch)  # still in eval mode: BatchNorm uses its running statistics
-            self.modules.train()
-            stats = self.update(batch)
-            t2 = time.perf_counter()
-            self.env_steps += per_update
-            self.updates += 1
-            self.curriculum.env_steps = self.env_steps
-            row = self._log(batch, stats, t1 - t0, t2 - t1)
-            if int(t.eval_every) and self.updates % int(t.eval_every) == 0:
-                row.update(self.periodic_eval())
-            self.metrics.write(row)
-            if self.updates % int(t.checkpoint_every) == 0 or self.env_steps + per_update > total:
-                checkpoint.save(self, row)
-            progress.update(self.env_steps, row)
+        with _SignalFlag(signal.SIGTERM, signal.SIGUSR2) as stop:  # SLURM preemption; submitit's time-limit warning
+            while self.env_steps + per_update <= total:
+                t0 = time.perf_counter()
+                self.modules.eval()
+                batch = self.collect()
+                t1 = time.perf_counter()
+                self.advantages(batch)  # still in eval mode: BatchNorm uses its running statistics
+                self.modules.train()
+                try:
+                    stats = self.update(batch)
+                except FloatingPointError:
+                    raise self._diverged("the loss is not finite") from None
+                self._check_finite()  # before anything is saved: latest.pt keeps the last good weights
+                t2 = time.perf_counter()
+                self.env_steps += per_update
+                self.updates += 1
+                self.curriculum.env_steps = self.env_steps
+                row = self._log(batch, stats, t1 - t0, t2 - t1)
+                if int(t.eval_every) and self.updates % int(t.eval_every) == 0:
+                    row.update(self.periodic_eval())
+                self.metrics.write(row)
+                saved = self.updates % int(t.checkpoint_every) == 0 or self.env_steps + per_update > total
+                if saved or stop.received:
+                    checkpoint.save(self, row)
+                progress.update(self.env_steps, row)
+                if stop.received and self.env_steps + per_update <= total:
+                    progress.close()
+                    stop.forward()  # e.g. submitit's SIGUSR2 handler requeues the job, which resumes from latest.pt
+                    raise Stopped(f"{stop.name}: stopped after update {self.updates} ({self.env_steps} env steps) "
+                                  f"with a checkpoint; continue with `mosab resume {self.run_dir}`")
         progress.close()
         summary = {"env_steps": self.env_steps, "updates": self.updates, "wall_s": round(time.perf_counter() - start, 1),
                    "best_eval_success": None if self.best_score == -math.inf else self.best_score}
         io.write_json(self.run_dir / "train_summary.json", summary)
         return summary
+
+    def _check_finite(self) -> None:
+        """Stop at the first non-finite parameter or BatchNorm statistic, naming it."""
+        tensors = [*self.modules.named_parameters(), *self.modules.named_buffers()]
+        tensors = [(n, v) for n, v in tensors if v.is_floating_point()]
+        if not bool(torch.stack([v.isfinite().all() for _, v in tensors]).all()):
+            name = next(n for n, v in tensors if not bool(v.isfinite().all()))
+            raise self._diverged(f"parameter {name} is not finite (nan/inf)")
+
+    def _diverged(self, what: str) -> TrainingDiverged:
+        latest = self.run_dir / checkpoint.CKPT_DIR / "latest.pt"
+        kept = f"the last good checkpoint {latest} is kept" if latest.is_file() else "no checkpoint was written yet"
+        return TrainingDiverged(f"training diverged in update {self.updates + 1}: {what}; {kept}; "
+                                f"lower train.lr (now {float(self.cfg.train.lr):g}) or check the rewards")
 
     def _log(self, batch: TensorDict, stats: dict, t_collect: float, t_update: float) -> dict:
         nxt = batch["next"]
@@ -240,3 +267,34 @@ class Trainer:
             self.best_score = result["eval_success"]
             checkpoint.save(self, result, best=True)
         return result
+
+
+class _SignalFlag:
+    """Records a signal instead of dying mid-update, so the training loop can save
+    a checkpoint at its next safe point (SLURM sends SIGTERM before killing;
+    submitit sends SIGUSR2 before the time limit)."""
+
+    def __init__(self, *signums: int):
+        self.signums, self.received, self._old = signums, None, {}
+
+    @property
+    def name(self) -> str:
+        return signal.Signals(self.received).name if self.received else ""
+
+    def __enter__(self) -> "_SignalFlag":
+        if threading.current_thread() is threading.main_thread():  # handlers live in the main thread only
+            self._old = {s: signal.signal(s, self._handle) for s in self.signums}
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        self.received = signum
+
+    def forward(self) -> None:
+        """Hand the received signal to the handler that was there before (a callable one)."""
+        old = self._old.get(self.received)
+        if callable(old):
+            old(self.received, None)
+
+    def __exit__(self, *exc) -> None:
+        for s, old in self._old.items():
+            signal.signal(s, signal.SIG_DFL if old is None else old)

@@ -1,0 +1,224 @@
+"""`mosab report <runs_dir> [<runs_dir> ...] [name=...]`: a study's markdown
+report from its run folders alone (CSV/JSON/YAML; nothing is re-run).
+
+Writes ``<out>/<name>/report.md`` (GitHub-renderable, relative image links),
+``summary.csv`` (every number of the tables), ``paired.csv`` and the PNGs.
+Several folders combine into one report (baselines evaluated once, learned arms
+later); an (arm, seed) present twice keeps its newest run.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from mosab import io
+from mosab.errors import ConfigError
+from mosab.report import plots
+from mosab.report.runs import RunRecord, by_arm, find_runs
+from mosab.report.tables import TABLE_METRICS, markdown_paired, markdown_table, paired_rows, summary_table
+
+#: display names and the paper's row order; other arms follow, sorted
+LABELS = {"random": "Random", "map_only": "Map-only", "goal_prediction": "Goal prediction", "sgolam": "SGoLAM",
+          "ours": "Ours"}
+LAST = {"oracle": "Oracle (ground truth)"}
+#: config keys that differ between runs of one arm by design (not part of an arm's identity)
+RUN_KEYS = ("seed", "arm", "command", "what", "checkpoint")
+
+
+def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours", note: str = "",
+          resamples: int = 10_000, paired_resamples: int = 2_000, seed: int = 0,
+          trajectories: int = 4) -> Path:
+    arms = by_arm(find_runs([Path(r) for r in roots]))
+    labels = arm_labels(arms)
+    arms = {a: arms[a] for a in labels}
+    blocks = sorted({b for runs in arms.values() for r in runs for b in r.evals}, key=_block_order)
+    if reference not in arms:
+        reference = next(iter(arms))
+    out_dir = Path(out_dir)
+    note = note or str((arms[reference][0].config.get("report") or {}).get("note") or "")  # the study's own note
+    summary = summary_table(arms, blocks, resamples, seed)
+    paired = paired_rows(arms, reference, blocks, paired_resamples, seed)
+    io.atomic_write(out_dir / "summary.csv", lambda p: summary.to_csv(p, index=False, float_format="%.6g"))
+    io.atomic_write(out_dir / "paired.csv", lambda p: paired.to_csv(p, index=False, float_format="%.6g"))
+    images = {
+        "curves": plots.learning_curves(arms, labels, out_dir / "learning_curves.png"),
+        "by_k": plots.success_by_k(summary, labels, blocks, out_dir / "success_by_k.png") if blocks else None,
+        "trajectories": plots.trajectory_grid(
+            arms, labels, [a for a in (reference, "sgolam") if a in arms] or list(arms)[:2],
+            "unseen" if "unseen" in blocks else (blocks[-1] if blocks else ""), out_dir / "trajectories.png",
+            trajectories) if blocks else None,
+    }
+    text = render(name, arms, labels, blocks, summary, paired, reference, images, out_dir, note)
+    return io.write_text(out_dir / "report.md", text)
+
+
+def _block_order(block: str):
+    return ({"seen": 0, "unseen": 1}.get(block, 2), block)
+
+
+def arm_labels(arms: dict) -> dict[str, str]:
+    """arm -> display name, in the paper's row order."""
+    out = {a: LABELS[a] for a in LABELS if a in arms}
+    out.update({a: f"`{a}`" for a in sorted(arms) if a not in LABELS and a not in LAST})
+    out.update({a: LAST[a] for a in LAST if a in arms})
+    return out
+
+
+def render(name, arms, labels, blocks, summary, paired, reference, images, out_dir: Path, note: str) -> str:
+    runs = [r for rs in arms.values() for r in rs]
+    lines = [f"# mosab report: {name}", ""]
+    if note:
+        lines += [f"> {note}", ""]
+    seeds = {labels[a]: len(rs) for a, rs in arms.items()}
+    per_arm = ", ".join(f"{k}: {_plural(v, 'seed')}" for k, v in seeds.items())
+    lines += [f"{_plural(len(runs), 'run')}, {_plural(len(arms), 'arm')} ({per_arm}).", ""]
+    lines += _protocol(arms, blocks, reference)
+    for block in blocks:
+        lines += [f"## {block.capitalize()} apartments", ""]
+        for metric, title in TABLE_METRICS.items():
+            table = markdown_table(summary, block, metric, labels)
+            if table:
+                lines += [f"**{title} (%)** on {block} apartments: mean over seeds; small numbers are the 95% "
+                          "bootstrap interval over seeds (none for one seed); **bold** is the best mean per "
+                          "column (the oracle aside).", "", table, ""]
+        pair = markdown_paired(paired, block, labels, reference)
+        if pair:
+            lines += [f"**Paired comparison on the same {block} episodes** (percentage points; the interval "
+                      "resamples seeds of both arms and the episodes; ✱ = it excludes 0):", "", pair, ""]
+    lines += ["## Figures", ""]
+    captions = {"curves": "Learning curves", "by_k": "Success by number of objects (95% CI over seeds)",
+                "trajectories": "The same unseen episodes, side by side (final semantic maps; first seed)"}
+    for key, path in images.items():
+        if path is not None:
+            lines += [f"### {captions[key]}", "", f"![{captions[key]}]({Path(path).relative_to(out_dir)})", ""]
+    lines += _configs(arms, labels, reference)
+    lines += _metadata(arms, labels)
+    lines += ["## Files", "", "`summary.csv` holds every number of the tables (arm, block, metric, k, mean, ci_low, "
+              "ci_high, seeds, episodes); `paired.csv` the paired comparisons. Regenerate with "
+              f"`mosab report <run folders> name={name}`.", ""]
+    return "\n".join(lines)
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'s' * (n != 1)}"
+
+
+def _protocol(arms, blocks, reference) -> list[str]:
+    """How the evaluations were made, from the first run of the reference arm."""
+    r = arms[reference][0]
+    task = r.config.get("task", {})
+    ev = r.config.get("eval", {})
+    eval_task = {**task, **(ev.get("task") or {})}
+    k_range = f"{eval_task.get('k_min')}-{eval_task.get('k_max')}" if eval_task.get("fixed_k") is None \
+        else str(eval_task.get("fixed_k"))
+    splits = ev.get("splits") or {}
+    out = ["## Protocol", ""]
+    source = r.config.get("scenes", {}).get("source")
+    if not blocks:
+        out.append(f"- Scenes: `{source}`. No evaluation blocks in these runs (`eval.after_train=false` or "
+                   "unfinished runs): training curves only.")
+    else:
+        out.append(f"- Scenes: `{source}`; " + "; ".join(f"{b} = split `{splits.get(b, b)}`" for b in blocks) + ".")
+    eps = {b: len(r.evals[b]) for b in blocks if b in r.evals}
+    if eps:
+        out.append(f"- Episodes per block: {', '.join(f'{b} {n}' for b, n in eps.items())} (the same for every arm, "
+                   f"seeded by `eval.seed={ev.get('seed')}`), k = {k_range} objects, at most "
+                   f"{eval_task.get('max_steps')} steps; learned agents act on their own predictions with "
+                   "deterministic actions (best checkpoint by periodic evaluation).")
+    overrides = [o for o in r.info.get("overrides", [])
+                 if not o.startswith(("seed=", "+ablation=", "command=", "report.", "hydra."))]
+    out.append(f"- Common overrides of the study: `{' '.join(overrides) or '(none)'}`; reference arm: "
+               f"`{reference}`.")
+    out.append("")
+    return out
+
+
+def _flat(d, prefix="") -> dict:
+    out = {}
+    for k, v in (d or {}).items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            out.update(_flat(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+#: Hydra group -> the config node it fills (a switched group is shown as `group=choice`)
+GROUP_NODES = {"encoder": "model.encoder", "head": "model.head", "action": "model.action", "curriculum": "curriculum",
+               "grad_stop": "grad_stop", "agent": "agent", "scenes": "scenes", "eval": "eval"}
+
+
+def config_diff(run: RunRecord, base: RunRecord) -> dict[str, tuple]:
+    """What differs between two runs' configs: switched groups as ``group=`` ->
+    (base choice, run choice), then the keys that differ outside those groups'
+    nodes -> (base value, run value)."""
+    ca, cb = base.info.get("choices", {}), run.info.get("choices", {})
+    out, skip = {}, []
+    for group, node in GROUP_NODES.items():
+        if ca.get(group) != cb.get(group):
+            out[f"{group}="] = (ca.get(group), cb.get(group))
+            skip.append(node)
+    a, b = _flat(base.config), _flat(run.config)
+    for k in sorted(set(a) | set(b)):
+        if a.get(k) != b.get(k) and k.split(".")[0] not in RUN_KEYS and not any(
+                k == n or k.startswith(n + ".") for n in skip):
+            out[k] = (a.get(k, "(absent)"), b.get(k, "(absent)"))
+    return out
+
+
+def _configs(arms, labels, reference) -> list[str]:
+    base = arms[reference][0]
+    out = ["## Configurations", "", f"Each arm's config against the reference arm ({labels[reference]}); only "
+           "changed keys. Every run folder holds its full resolved config in `.hydra/`.", ""]
+    for arm in labels:
+        if arm == reference:
+            continue
+        diff = config_diff(arms[arm][0], base)
+        parts = [f"`{k}{b}` (was {a})" if k.endswith("=") else f"`{k}`: {_short(a)} → {_short(b)}"
+                 for k, (a, b) in diff.items()]
+        out.append(f"- **{labels[arm]}**: " + (", ".join(parts) or "no difference"))
+    out.append("")
+    return out
+
+
+def _short(v) -> str:
+    text = str(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _metadata(arms, labels) -> list[str]:
+    out = ["## Runs", "", "| Method | seed | git revision | env steps | wall time (min) | device | host | "
+           "torch | folder |", "|---|---:|---|---:|---:|---|---|---|---|"]
+    for arm in labels:
+        for r in arms[arm]:
+            git = r.info.get("git") or {}
+            rev = (git.get("commit", "")[:10] + ("+dirty" if git.get("dirty") else "")) or "–"
+            steps = (r.train or {}).get("env_steps", "–")
+            wall = (r.train or {}).get("wall_s", 0) + sum(s.get("wall_s", 0) for s in r.eval_summaries.values())
+            steps = f"{steps:,}" if isinstance(steps, int) else steps
+            out.append(f"| {labels[arm]} | {r.seed} | {rev} | {steps} | {wall / 60:.1f} | "
+                       f"{r.config.get('device', 'cpu')} ({r.info.get('cpu_count', '?')} CPUs) | "
+                       f"{r.info.get('hostname', '?')} | {r.info.get('versions', {}).get('torch', '?')} | "
+                       f"`{r.path.name}` |")
+    out.append("")
+    return out
+
+
+def from_config(rc, roots: list, default_name: str) -> Path:
+    """Build the report configured by the ``report`` node ``rc`` over ``roots``."""
+    name = str(rc.name or default_name)
+    return build([Path(str(r)) for r in roots], Path(str(rc.out)) / name, name=name, reference=str(rc.reference),
+                 note=str(rc.note or ""), resamples=int(rc.resamples), paired_resamples=int(rc.paired_resamples),
+                 seed=int(rc.seed), trajectories=int(rc.trajectories))
+
+
+def run(cfg, run_dir: Path) -> dict:
+    """The `mosab report` job: ``report.runs`` are the folders (the CLI's bare arguments)."""
+    roots = list(cfg.report.get("runs") or [])
+    if not roots:
+        raise ConfigError("usage: mosab report <run folder or sweep folder> [...] [name=<report name>]")
+    path = from_config(cfg.report, roots, Path(str(roots[0])).resolve().name)
+    print(f"report -> {path}")
+    return {"report": str(path)}

@@ -1,0 +1,86 @@
+"""Run folders -> records: everything a report needs, read from CSV/JSON/YAML
+files only (nothing is re-run).
+
+A run folder is any folder holding ``run.json`` and ``.hydra/config.yaml`` (a
+single run, a multirun job, a resumed run).  Training runs add
+``metrics.csv``; every study arm adds ``eval/<block>/episodes.csv``.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from mosab.errors import ConfigError
+from mosab.study import EVAL_DIR
+
+
+@dataclass
+class RunRecord:
+    path: Path
+    arm: str
+    seed: int
+    config: dict  # the run's composed config (.hydra/config.yaml, interpolations unresolved)
+    info: dict  # run.json
+    train: dict | None  # train_summary.json
+    metrics: pd.DataFrame | None  # metrics.csv (one row per PPO update)
+    evals: dict[str, pd.DataFrame] = field(default_factory=dict)  # block -> episodes.csv
+    eval_summaries: dict[str, dict] = field(default_factory=dict)  # block -> summary.json
+
+    @property
+    def learned(self) -> bool:
+        return self.config.get("agent") is None
+
+
+def find_runs(roots: list[Path]) -> list[RunRecord]:
+    """Every run folder under ``roots`` that has an evaluation or training log,
+    sorted by (arm, seed, path)."""
+    records = []
+    for root in roots:
+        root = Path(root)
+        if not root.exists():
+            raise ConfigError(f"report: {str(root)!r} does not exist")
+        for info_file in sorted(root.rglob("run.json")):
+            rec = load_run(info_file.parent)
+            if rec is not None and (rec.evals or rec.metrics is not None):
+                records.append(rec)
+    if not records:
+        raise ConfigError(f"report: no runs with results under {', '.join(map(str, roots))} (a run folder holds "
+                          f"run.json, .hydra/config.yaml and {EVAL_DIR}/<block>/episodes.csv or metrics.csv); "
+                          "run a study first, e.g. `mosab -m +ablation=ours,map_only seed=0,1`")
+    return sorted(records, key=lambda r: (r.arm, r.seed, str(r.path)))
+
+
+def load_run(path: Path) -> RunRecord | None:
+    cfg_file = path / ".hydra" / "config.yaml"
+    if not cfg_file.is_file():
+        return None
+    info = json.loads((path / "run.json").read_text())
+    if info.get("command") not in ("train", None):
+        return None  # `mosab eval/bench/show` folders are not study arms
+    config = yaml.safe_load(cfg_file.read_text()) or {}
+    evals, summaries = {}, {}
+    for csv in sorted((path / EVAL_DIR).glob("*/episodes.csv")):
+        evals[csv.parent.name] = pd.read_csv(csv)
+        summary = csv.parent / "summary.json"
+        summaries[csv.parent.name] = json.loads(summary.read_text()) if summary.is_file() else {}
+    metrics = path / "metrics.csv"
+    train = path / "train_summary.json"
+    return RunRecord(path=path, arm=str(config.get("arm", info.get("arm", "?"))), seed=int(config.get("seed", 0)),
+                     config=config, info=info, train=json.loads(train.read_text()) if train.is_file() else None,
+                     metrics=pd.read_csv(metrics) if metrics.is_file() else None, evals=evals,
+                     eval_summaries=summaries)
+
+
+def by_arm(records: list[RunRecord]) -> dict[str, list[RunRecord]]:
+    """arm -> its runs (one per seed; a repeated (arm, seed) keeps the newest run)."""
+    out: dict[str, dict[int, RunRecord]] = {}
+    for r in records:
+        seeds = out.setdefault(r.arm, {})
+        old = seeds.get(r.seed)
+        if old is None or str(r.info.get("start_time", "")) >= str(old.info.get("start_time", "")):
+            seeds[r.seed] = r
+    return {arm: [seeds[s] for s in sorted(seeds)] for arm, seeds in out.items()}

@@ -1,0 +1,143 @@
+"""The paper's tables: arms x (1-obj ... K-obj, Avg) for success and SPL per
+evaluation block, mean over seeds with bootstrap intervals over seeds, and the
+paired comparisons against a reference arm."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from mosab.report.runs import RunRecord
+from mosab.report.stats import paired_difference, seed_ci
+
+#: the metrics of the tables (episodes.csv columns), in display order
+TABLE_METRICS = {"success": "Success", "spl": "SPL"}
+#: arms that read privileged information; never marked best
+PRIVILEGED = ("oracle",)
+
+
+def per_seed(runs: list[RunRecord], block: str, metric: str, ks: list[int]) -> pd.DataFrame:
+    """[seeds x (k..., avg)]: each seed's mean per k and the mean of its per-k means."""
+    rows = {}
+    for r in runs:
+        df = r.evals.get(block)
+        if df is None or df.empty:
+            continue
+        means = df.groupby("k")[metric].mean()
+        row = {str(k): float(means[k]) if k in means.index else np.nan for k in ks}
+        present = [v for v in row.values() if v == v]
+        row["avg"] = float(np.mean(present)) if present else np.nan
+        rows[r.seed] = row
+    return pd.DataFrame.from_dict(rows, orient="index")
+
+
+def summary_table(arms: dict[str, list[RunRecord]], blocks: list[str], resamples: int, seed: int) -> pd.DataFrame:
+    """Long table: arm, block, metric, k, mean, ci_low, ci_high, seeds, episodes."""
+    rows = []
+    for block in blocks:
+        ks = sorted({int(k) for runs in arms.values() for r in runs if block in r.evals
+                     for k in r.evals[block]["k"].unique()})
+        for arm, runs in arms.items():
+            eps = [len(r.evals[block]) for r in runs if block in r.evals]
+            if not eps:
+                continue
+            for metric in TABLE_METRICS:
+                table = per_seed(runs, block, metric, ks)
+                for col in [*map(str, ks), "avg"]:
+                    mean, lo, hi = seed_ci(table[col].to_numpy(), resamples, seed=seed)
+                    rows.append({"arm": arm, "block": block, "metric": metric, "k": col, "mean": mean,
+                                 "ci_low": lo, "ci_high": hi, "seeds": int(table[col].notna().sum()),
+                                 "episodes": int(np.median(eps))})
+    return pd.DataFrame(rows)
+
+
+def markdown_table(summary: pd.DataFrame, block: str, metric: str, labels: dict[str, str]) -> str:
+    """One block x metric in the paper's layout (percent), the best mean per
+    column (privileged arms aside) in bold."""
+    sub = summary[(summary.block == block) & (summary.metric == metric)]
+    if sub.empty:
+        return ""
+    cols = [c for c in sub.k.unique() if c != "avg"] + ["avg"]
+    head = ["Method", *[f"{c}-obj" for c in cols[:-1]], f"Avg {cols[0]}-{cols[-2]}" if len(cols) > 1 else "Avg",
+            "seeds"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" + "---:|" * (len(head) - 1)]
+    fair = sub[~sub.arm.isin(PRIVILEGED)]
+    best = {c: fair[fair.k == c]["mean"].max() for c in cols}
+    for arm in labels:
+        rows = sub[sub.arm == arm].set_index("k")
+        if rows.empty:
+            continue
+        cells = [labels[arm]]
+        for c in cols:
+            if c not in rows.index or rows.loc[c, "mean"] != rows.loc[c, "mean"]:
+                cells.append("–")
+                continue
+            r = rows.loc[c]
+            text = f"{100 * r['mean']:.1f}"
+            if arm not in PRIVILEGED and abs(r["mean"] - best[c]) < 1e-12:
+                text = f"**{text}**"
+            if r["ci_low"] == r["ci_low"]:
+                text += f" <sub>{100 * r['ci_low']:.1f}–{100 * r['ci_high']:.1f}</sub>"
+            cells.append(text)
+        cells.append(str(int(rows["seeds"].max())))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def episode_matrix(runs: list[RunRecord], block: str, metric: str) -> tuple[np.ndarray, pd.DataFrame] | None:
+    """[seeds, E] per-episode scores of one arm, and the episode keys (same order)."""
+    frames = [r.evals[block].sort_values("episode") for r in runs if block in r.evals]
+    if not frames:
+        return None
+    keys = frames[0][["episode", "scene", "k"]].reset_index(drop=True)
+    for f in frames[1:]:
+        if not f[["episode", "scene", "k"]].reset_index(drop=True).equals(keys):
+            return None  # seeds of one arm evaluated on different episode sets
+    return np.stack([f[metric].to_numpy(float) for f in frames]), keys
+
+
+def paired_rows(arms: dict[str, list[RunRecord]], reference: str, blocks: list[str], resamples: int,
+                seed: int) -> pd.DataFrame:
+    """Each arm minus ``reference`` on the same episodes: success and SPL
+    differences with two-level bootstrap intervals."""
+    rows = []
+    for block in blocks:
+        ref = {m: episode_matrix(arms.get(reference, []), block, m) for m in TABLE_METRICS}
+        if ref["success"] is None:
+            continue
+        for arm, runs in arms.items():
+            if arm == reference:
+                continue
+            row = {"arm": arm, "block": block}
+            for m in TABLE_METRICS:
+                other = episode_matrix(runs, block, m)
+                if other is None or not other[1].equals(ref[m][1]):
+                    row = None
+                    break
+                diff, lo, hi = paired_difference(other[0], ref[m][0], resamples, seed=seed)
+                row.update({f"d_{m}": diff, f"d_{m}_low": lo, f"d_{m}_high": hi})
+            if row is not None:
+                row.update({"episodes": len(ref["success"][1]), "seeds": len(runs),
+                            "ref_seeds": ref["success"][0].shape[0]})
+                rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def markdown_paired(paired: pd.DataFrame, block: str, labels: dict[str, str], reference: str) -> str:
+    sub = paired[paired.block == block] if not paired.empty else paired
+    if sub.empty:
+        return ""
+    lines = [f"| Method − {labels.get(reference, reference)} | Δ success (pp) | 95% CI | Δ SPL (pp) | 95% CI | "
+             "episodes | seeds |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for arm in labels:
+        r = sub[sub.arm == arm]
+        if r.empty:
+            continue
+        r = r.iloc[0]
+        cells = [labels[arm]]
+        for m in TABLE_METRICS:
+            lo, hi = 100 * r[f"d_{m}_low"], 100 * r[f"d_{m}_high"]
+            mark = " ✱" if lo > 0 or hi < 0 else ""
+            cells += [f"{100 * r[f'd_{m}']:+.1f}{mark}", f"[{lo:+.1f}, {hi:+.1f}]"]
+        cells += [str(int(r["episodes"])), f"{int(r['seeds'])} vs {int(r['ref_seeds'])}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,63 @@
+"""One arm of a study (the `mosab train` job): train the learned agent, then
+evaluate its best checkpoint on the seen and unseen splits
+(``eval.splits``); a non-learned agent (``agent=sgolam``) is only evaluated.
+
+Each evaluation lands in ``<run>/eval/<block>/`` (episodes.csv, summary.json,
+figures/), which is all :mod:`mosab.report` reads besides ``metrics.csv``.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from omegaconf import OmegaConf, open_dict
+
+from mosab.errors import ConfigError
+
+EVAL_DIR = "eval"
+
+
+def run_arm(cfg, run_dir: Path) -> dict:
+    import numba
+    import torch
+
+    threads = int(cfg.train.threads)  # parallel sweep jobs must not oversubscribe the cores
+    torch.set_num_threads(threads)
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    result = {"arm": str(cfg.arm)}
+    if cfg.get("agent") is None:
+        from mosab.train.ppo import run as train
+
+        result["train"] = train(cfg, run_dir)
+    if bool(cfg.eval.after_train):
+        result["eval"] = evaluate_splits(cfg, run_dir)
+    print(json.dumps(result, sort_keys=True, default=str))
+    return result
+
+
+def evaluate_splits(cfg, run_dir: Path) -> dict:
+    """Evaluate this arm's agent on each ``eval.splits`` block; returns block -> summary."""
+    from mosab.eval.evaluate import evaluate
+
+    splits = OmegaConf.to_container(cfg.eval.splits, resolve=True) or {}
+    if not isinstance(splits, dict) or not splits:
+        raise ConfigError("eval.splits must map block names to scene splits, e.g. {seen: train, unseen: test}")
+    out = {}
+    for block, split in splits.items():
+        ev_cfg = eval_config(cfg, run_dir, str(split))
+        summary = evaluate(ev_cfg, Path(run_dir) / EVAL_DIR / str(block), quiet=True, label=f"{cfg.arm} {block}")
+        out[block] = {k: summary[k] for k in ("episodes", "success_avg", "spl_avg")}
+        print(f"[{cfg.arm}] {block} ({split}): {out[block]}")
+    return out
+
+
+def eval_config(cfg, run_dir: Path, split: str):
+    """The arm's config for evaluating on ``split``: its own agent (or its
+    checkpoint), ``eval.task`` over the training task."""
+    ev = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    with open_dict(ev):
+        ev.scenes.split = split
+        ev.task = OmegaConf.merge(ev.task, ev.eval.get("task") or {})
+        if ev.get("agent") is None:
+            ev.checkpoint = str(run_dir)
+    return ev
