@@ -47,6 +47,8 @@ def main(argv: list[str] | None = None) -> int:
         what = args.pop(0)
     if command == "report":
         args = _report_args(args)
+    if command == "bench":  # `mosab bench fuzz steps=N` is short for bench.steps=N
+        args = [f"bench.{a}" if a.startswith("steps=") else a for a in args]
     return run_job(command, what, args)
 
 

@@ -1,6 +1,6 @@
 """World fuzzing (:mod:`mosab.fuzz`): hypothesis-drawn random rollouts in every scene
 source, one longer rollout across all of them, and the checker catching planted
-bugs.  The long run is ``mosab bench fuzz bench.steps=10000000``."""
+bugs.  The long run is ``mosab bench fuzz steps=10000000``."""
 from __future__ import annotations
 
 import numpy as np
@@ -64,3 +64,15 @@ def test_the_checker_catches_planted_bugs():
     fz._check_goals([0])
     assert {"pose_off_traversable", "ray_through_wall", "map_marks_unseen_cell", "map_wrong_class",
             "map_pooled_level_stale", "field_jump_between_neighbours"} <= set(fz.failures)
+
+
+def test_bench_fuzz_contract(tmp_path):
+    import json
+
+    from conftest import run_mosab
+
+    res = run_mosab("bench", "fuzz", "steps=1000", f"hydra.run.dir={tmp_path}/fuzz", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["what"] == "fuzz" and out["steps"] >= 1000 and out["failures"] == 0
+    assert {"procedural-train", "procedural-test"} <= set(out["sources"])

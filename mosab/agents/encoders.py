@@ -18,6 +18,14 @@ IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 
 
+def scale_maps(img: torch.Tensor, dtype: torch.dtype = torch.float32,
+               memory_format: torch.memory_format = torch.channels_last) -> torch.Tensor:
+    """uint8 crops -> floats in [0, 1] laid out for the convolutions.  The trainer
+    does this once per PPO batch: per minibatch and epoch it cost ~1/3 of a small
+    encoder's forward pass."""
+    return img.contiguous(memory_format=memory_format).float().mul_(1.0 / 255.0).to(dtype)
+
+
 class _Scaled(nn.Module):
     """uint8 -> float in [0, 1] (optionally normalised), conv trunk, flatten, linear + ReLU."""
 
@@ -35,7 +43,7 @@ class _Scaled(nn.Module):
         self.out_dim = out_dim
 
     def forward(self, img: torch.Tensor) -> torch.Tensor:
-        x = img.contiguous(memory_format=torch.channels_last).float().mul_(1.0 / 255.0)
+        x = scale_maps(img) if img.dtype == torch.uint8 else img  # floats: already scaled (a PPO batch)
         if self.imagenet_norm:
             x = (x - self.mean) / self.std
         return self.fc(self.trunk(x).flatten(1))

@@ -24,6 +24,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 
 from mosab import io
 from mosab.agents.actions import LOG_PROB, POLICY_ACTION
+from mosab.agents.encoders import scale_maps
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.registry import get
@@ -134,7 +135,7 @@ class Trainer:
 
     def update(self, batch: TensorDict) -> dict:
         t, m = self.cfg.train, self.model
-        flat = batch.exclude("next").reshape(-1)
+        flat = self._scaled_maps(batch.exclude("next").reshape(-1))
         sums: dict[str, float] = {}
         count = 0
         for _ in range(int(t.epochs)):
@@ -165,6 +166,16 @@ class Trainer:
                         sums[k] = sums.get(k, 0.0) + float(lv[k].detach())
                 count += 1
         return {k: v / max(count, 1) for k, v in sums.items()}
+
+    def _scaled_maps(self, td: TensorDict) -> TensorDict:
+        """The batch's map crops as the encoders compute on them (bf16 when autocast
+        is on), converted once for all epochs."""
+        t = self.cfg.train
+        dtype = torch.bfloat16 if bool(t.bf16) else torch.float32
+        fmt = torch.channels_last if bool(t.channels_last) else torch.contiguous_format
+        for key in ("coarse_map", "fine_map"):
+            td[key] = scale_maps(td[key], dtype, fmt)
+        return td
 
     # -- the loop ---------------------------------------------------------------------
     def train(self) -> dict:
