@@ -295,3 +295,16 @@ def test_ray_objects_nearest_visible():
 
 def test_blocks_ray_table_shape():
     assert BLOCKS_RAY.shape == (NUM_CLASSES,) and not BLOCKS_RAY[DOOR] and BLOCKS_RAY[WALL]
+
+
+def test_tiny_turn_rates_do_not_lengthen_the_step():
+    """Found by hypothesis: with w ~ 6e-8 rad/s the radius form of the arc
+    (r ~ 1.7e7 m) cancelled to a step longer than v * dt."""
+    trav = np.zeros((5, 5), bool)
+    trav[4, 3:] = True
+    grid, h, w, origin = batch([trav])
+    pose = np.array([[0.15, 0.2, 1.0]])
+    move(pose, 0.0, -1.0, grid, h, w, origin, 0.5, 1)
+    before = pose.copy()
+    _, dist = move(pose, 1.0, 5.960464477539063e-08, grid, h, w, origin, 0.1, 2)
+    assert np.linalg.norm(pose[0, :2] - before[0, :2]) - 1e-12 <= dist[0] <= 0.1 + 1e-12

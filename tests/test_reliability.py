@@ -341,3 +341,23 @@ def test_a_pickle_bomb_checkpoint_is_refused(tmp_path, capsys):
         main(["eval", f"checkpoint={bomb}", "preset=smoke", f"hydra.run.dir={tmp_path / 'run'}"])
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and "never runs code from a checkpoint" in err[-1] and not marker.exists()
+
+
+def test_signal_flag_defers_and_forwards_to_the_previous_handler():
+    import os
+    import signal
+
+    from mosab.train.ppo import _SignalFlag
+
+    seen = []
+    previous = signal.signal(signal.SIGUSR2, lambda signum, frame: seen.append(signum))
+    try:
+        with _SignalFlag(signal.SIGTERM, signal.SIGUSR2) as flag:
+            os.kill(os.getpid(), signal.SIGUSR2)  # submitit's warning before the time limit
+            assert flag.received == signal.SIGUSR2 and flag.name == "SIGUSR2" and seen == []
+            flag.forward()  # after the checkpoint: submitit's own handler (requeue) runs
+            assert seen == [signal.SIGUSR2]
+        os.kill(os.getpid(), signal.SIGUSR2)  # the previous handler is back
+        assert seen == [signal.SIGUSR2, signal.SIGUSR2]
+    finally:
+        signal.signal(signal.SIGUSR2, previous)

@@ -120,14 +120,14 @@ def _wrap(a):
 
 @njit(cache=True)
 def _unicycle_step(yaw, v, w, dt):
-    """Displacement of the exact constant-(v, w) arc over dt."""
-    dyaw = w * dt
-    if abs(dyaw) < 1e-9:  # straight line; the mid-yaw form avoids 0/0
-        mid = yaw + 0.5 * dyaw
-        return v * dt * math.cos(mid), v * dt * math.sin(mid)
-    rad = v / w
-    return (rad * (math.sin(yaw + dyaw) - math.sin(yaw)),
-            -rad * (math.cos(yaw + dyaw) - math.cos(yaw)))
+    """Displacement of the exact constant-(v, w) arc over dt: the chord
+    v dt sinc(w dt / 2) along the mid-yaw.  (The radius form r (sin(yaw + w dt)
+    - sin(yaw)) cancels catastrophically for tiny w: r ~ 1e7 m lost ~1e-9 m.)"""
+    half = 0.5 * w * dt
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+    step = v * dt * sinc
+    mid = yaw + half
+    return step * math.cos(mid), step * math.sin(mid)
 
 
 @njit(cache=True)
