@@ -16,25 +16,20 @@ from omegaconf import OmegaConf
 
 from mosab import io
 from mosab.errors import ConfigError
+from mosab.runinfo import set_threads
 
 
 def run(cfg, run_dir):
     benches = {"world": bench_world, "env": bench_env, "train": bench_train, "fuzz": bench_fuzz}
     if cfg.what not in benches:
         raise ConfigError(f"unknown benchmark {cfg.what!r}; choose one of: {', '.join(benches)} (mosab bench <what>)")
-    _set_threads(int(cfg.bench.threads))
+    set_threads(int(cfg.bench.threads), torch_too=False)
     result = benches[cfg.what](cfg)
     result.update({"threads": int(cfg.bench.threads), "cpu": platform.processor() or platform.machine(),
                    "cpu_count": os.cpu_count()})
     io.write_json(run_dir / "bench.json", result)
     print(json.dumps(result, sort_keys=True), flush=True)
     return result
-
-
-def _set_threads(threads: int) -> None:
-    import numba
-
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
 
 
 def _median_time(fn, repeats: int) -> float:

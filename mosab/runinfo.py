@@ -28,6 +28,18 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+def set_threads(threads: int, torch_too: bool = True) -> None:
+    """Thread counts of numba (capped at its pool) and, by default, torch: a
+    sweep's parallel jobs must not oversubscribe the cores."""
+    import numba
+
+    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    if torch_too:
+        import torch
+
+        torch.set_num_threads(int(threads))
+
+
 def git_revision(path: Path | None = None) -> dict:
     """Commit and dirty flag of the source checkout holding ``path`` (or {} when
     mosab runs from an installed wheel)."""

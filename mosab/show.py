@@ -234,10 +234,11 @@ def _with_legend(img: np.ndarray) -> np.ndarray:
 
 
 def _quick_bench(cfg) -> dict:
-    from mosab.bench import _set_threads, bench_world
+    from mosab.bench import bench_world
+    from mosab.runinfo import set_threads
 
     quick = OmegaConf.merge(cfg, {"bench": {"steps": 500, "repeats": 3, "num_envs": [16]}})
-    _set_threads(int(cfg.bench.threads))
+    set_threads(int(cfg.bench.threads), torch_too=False)
     return bench_world(quick)
 
 

@@ -18,12 +18,9 @@ EVAL_DIR = "eval"
 
 
 def run_arm(cfg, run_dir: Path) -> dict:
-    import numba
-    import torch
+    from mosab.runinfo import set_threads
 
-    threads = int(cfg.train.threads)  # parallel sweep jobs must not oversubscribe the cores
-    torch.set_num_threads(threads)
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    set_threads(int(cfg.train.threads))  # baseline arms too: parallel sweep jobs share the cores
     result = {"arm": str(cfg.arm)}
     if cfg.get("agent") is None:
         from mosab.train.ppo import run as train

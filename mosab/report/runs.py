@@ -30,10 +30,6 @@ class RunRecord:
     evals: dict[str, pd.DataFrame] = field(default_factory=dict)  # block -> episodes.csv
     eval_summaries: dict[str, dict] = field(default_factory=dict)  # block -> summary.json
 
-    @property
-    def learned(self) -> bool:
-        return self.config.get("agent") is None
-
 
 def find_runs(roots: list[Path]) -> list[RunRecord]:
     """Every run folder under ``roots`` that has an evaluation or training log,

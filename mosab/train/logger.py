@@ -61,8 +61,8 @@ class Progress:
         eta = (self.total - steps) / max(rate, 1e-9)
         frac = steps / self.total
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-        row = row or {}
-        extra = f" success {row['success']:.2f}" if row.get("success", float("nan")) == row.get("success") else ""
+        success = (row or {}).get("success")
+        extra = f" success {success:.2f}" if success is not None and success == success else ""  # not NaN
         sys.stderr.write(f"\r{self.label}[{bar}] {steps:,}/{self.total:,} {rate:,.{1 if rate < 10 else 0}f} {self.unit} ETA {eta / 60:.1f} min{extra}  ")
         sys.stderr.flush()
 

@@ -17,9 +17,7 @@ def evaluate_training_policy(trainer) -> dict:
         from mosab.task.core import build_task
 
         trainer._eval_task = build_task(cfg, seed=int(cfg.eval.seed))
-        scenes = trainer._eval_task.world.scenes
-        count = min(int(t.eval_scenes), len(scenes))
-        subset = SceneSubset(scenes, count)
+        subset = SceneSubset(trainer._eval_task.world.scenes, int(t.eval_scenes))
         trainer._eval_episodes = episode_set(subset, trainer._eval_task.task_cfg, int(t.eval_episodes_per_scene),
                                              seed=int(cfg.eval.seed))
     agent = LearnedAgent(trainer.model, deterministic=True, bf16=bool(t.bf16))

@@ -14,7 +14,6 @@ import threading
 import time
 from pathlib import Path
 
-import numba
 import numpy as np
 import torch
 from tensordict import TensorDict
@@ -22,7 +21,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value.functional import vec_generalized_advantage_estimate
 
-from mosab import io
+from mosab import io, runinfo
 from mosab.agents.actions import LOG_PROB, POLICY_ACTION
 from mosab.agents.encoders import scale_maps
 from mosab.agents.policy import SearchModel, build_model
@@ -43,8 +42,7 @@ def run(cfg, run_dir: Path):
 class Trainer:
     def __init__(self, cfg, run_dir: Path):
         self.cfg, self.run_dir, t = cfg, run_dir, cfg.train
-        torch.set_num_threads(int(t.threads))
-        numba.set_num_threads(max(1, min(int(t.threads), numba.config.NUMBA_NUM_THREADS)))
+        runinfo.set_threads(int(t.threads))
         self.device = torch.device(cfg.device)
         self.curriculum = get("curriculum", cfg.curriculum.name)(
             seed=int(cfg.seed), **{k: v for k, v in cfg.curriculum.items() if k != "name"})
