@@ -107,6 +107,18 @@ def test_not_found_through_a_wall():
     drive(t, [1.0, 0.0], 20)  # up to the wall, 0.9 m from the target through it
     assert np.hypot(*(t.world.goal_xy[0, 0] - t.world.pose[0, :2])) < 1.3
     assert not t.map.seen[0, 0] and t.num_found[0] == 0 and t.wanted[0, 0]
+    assert not t.observe()["target_seen"][0]  # its direction cannot be inferred from the map yet
+
+
+def test_target_seen_label_turns_on_when_the_closest_target_is_mapped():
+    # facing away at the start: the target 3 m ahead of +x is behind the camera
+    t = task_in(room(), Episode(0, (1.0, 2.0, np.pi), (2,), ((4.0, 2.0),)))
+    assert not t.observe()["target_seen"][0]
+    for _ in range(40):  # turn on the spot until it comes into view
+        drive(t, [0.0, 1.0], 1)
+        if t.map.seen[0, 0]:
+            break
+    assert t.map.seen[0, 0] and t.observe()["target_seen"][0]
 
 
 def test_no_reward_jump_when_the_closest_target_changes():

@@ -11,6 +11,7 @@ from hydra import compose, initialize_config_module
 
 from conftest import run_mosab
 from mosab import registry
+from mosab.errors import ConfigError
 from mosab.train import checkpoint
 from mosab.train.ppo import Trainer
 
@@ -41,6 +42,18 @@ def test_every_component_trains_a_few_hundred_steps(tmp_path, overrides):
     assert summary["env_steps"] >= 256 and (tmp_path / "metrics.csv").is_file()
     params = [p for p in tr.modules.parameters() if p.requires_grad]
     assert all(torch.isfinite(p).all() for p in params)
+
+
+def test_prediction_accuracy_is_logged_split_by_whether_the_target_is_mapped(tmp_path):
+    import pandas as pd
+
+    trainer(tmp_path, "train.eval_every=0", "train.total_steps=1024").train()
+    m = pd.read_csv(tmp_path / "metrics.csv")
+    assert {"pred_acc", "pred_acc_seen", "pred_acc_unseen", "target_seen_frac"} <= set(m.columns)
+    f = m["target_seen_frac"]
+    mix = f * m["pred_acc_seen"].fillna(0) + (1 - f) * m["pred_acc_unseen"].fillna(0)
+    assert np.allclose(mix, m["pred_acc"], atol=2e-4)  # the two parts make up the whole
+    assert ((f > 0) == m["pred_acc_seen"].notna()).all() and (f > 0).any() and (f < 1).all()
 
 
 def test_all_registered_components_are_covered():
@@ -117,15 +130,41 @@ def test_gradient_stopping(tmp_path):
     assert all(g == 0 for g in probe)
 
 
-def test_head_never_sees_the_direction_input(tmp_path):
-    tr = trainer(tmp_path)
-    obs = tr.task.observe()
-    state = torch.from_numpy(obs["state"])
+def _head_reads(tr, slot: str) -> bool:
+    state = torch.from_numpy(tr.task.observe()["state"])
     feat = torch.randn(state.shape[0], tr.model.encoder.module.out_dim)
-    out = tr.model.head(tr.model.head_input(feat, state))
     perturbed = state.clone()
-    perturbed[:, tr.task.slots["direction"]] = torch.rand_like(perturbed[:, tr.task.slots["direction"]])
-    assert torch.equal(out, tr.model.head(tr.model.head_input(feat, perturbed)))
+    perturbed[:, tr.task.slots[slot]] += 1.0
+    with torch.no_grad():
+        return not torch.equal(tr.model.head(tr.model.head_input(feat, state)),
+                               tr.model.head(tr.model.head_input(feat, perturbed)))
+
+
+def test_head_never_sees_the_direction_input(tmp_path):
+    for head in ("waypoint_bins", "goal_polar"):
+        tr = trainer(tmp_path / head, f"head={head}")
+        assert not _head_reads(tr, "direction") and _head_reads(tr, "goal")
+
+
+def test_head_reads_the_configured_state_slots(tmp_path):
+    default = trainer(tmp_path)  # not prev_action: in GT episodes it encodes the GT direction
+    assert not _head_reads(default, "prev_action") and _head_reads(default, "goal")
+    assert _head_reads(default, "pred_history") and _head_reads(default, "collision")
+    every = trainer(tmp_path / "all", "model.head.state_slots=[prev_action,goal]")
+    assert _head_reads(every, "prev_action") and not _head_reads(every, "pred_history")
+    with pytest.raises(ConfigError, match="'direction' not allowed; the head may read pred_history"):
+        trainer(tmp_path / "bad", "model.head.state_slots=[direction,goal]")
+
+
+def test_a_head_config_without_state_slots_reads_every_allowed_slot():
+    """Checkpoints written before ``state_slots`` existed keep their head's input width."""
+    from omegaconf import OmegaConf
+
+    from mosab.agents.policy import _head_slots
+    from mosab.task.state import HEAD_SLOTS
+
+    assert _head_slots(OmegaConf.create({"name": "waypoint_bins"})) == HEAD_SLOTS
+    assert _head_slots(OmegaConf.create({"state_slots": ["goal", "collision"]})) == ("collision", "goal")
 
 
 def test_checkpoint_round_trip_and_resume(tmp_path):

@@ -84,9 +84,9 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     sl = state_slots(num_bins, history, num_categories)
     state_dim = sl["goal"].stop
     head_cls = get("head", m.head.name)
-    head_index = torch.cat([torch.arange(sl[k].start, sl[k].stop) for k in HEAD_SLOTS])
+    head_index = torch.cat([torch.arange(sl[k].start, sl[k].stop) for k in _head_slots(m.head)])
     head = head_cls(in_dim=map_encoder.out_dim + len(head_index), num_bins=num_bins,
-                    **{k: v for k, v in m.head.items() if k not in ("name", "weight", "temperature")})
+                    **{k: v for k, v in m.head.items() if k not in ("name", "weight", "temperature", "state_slots")})
     direction = sl["direction"] if head is None else None
     body = lambda: FusionBody(map_encoder.out_dim, state_dim, direction, m.hidden, m.fusion, m.map_proj)
     action = get("action", m.action.name)(**{k: v for k, v in m.action.items() if k != "name"})
@@ -95,6 +95,17 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     _init(actor, critic)
     encoder = TensorDictModule(map_encoder, ["coarse_map", "fine_map"], ["map_feat"])
     return SearchModel(encoder, actor, critic, head, action, head_index, num_bins)
+
+
+def _head_slots(head_cfg) -> tuple[str, ...]:
+    """The state slots the head reads.  A config without ``state_slots`` (a checkpoint
+    from before the knob) meant all of :data:`HEAD_SLOTS`."""
+    names = tuple(head_cfg.get("state_slots", HEAD_SLOTS))
+    bad = [n for n in names if n not in HEAD_SLOTS]
+    if bad:
+        raise ConfigError(f"model.head.state_slots: {', '.join(map(repr, bad))} not allowed; the head may read "
+                          f"{', '.join(HEAD_SLOTS)} (never the direction input)")
+    return tuple(n for n in HEAD_SLOTS if n in names)  # state order, whatever the config's
 
 
 class _Critic(nn.Module):

@@ -19,7 +19,13 @@ from mosab.study import EVAL_DIR  # noqa: E402
 #: metrics.csv column -> panel title
 CURVES = {"success": "success (all training episodes)", "success_pred": "success (prediction episodes)",
           "eval_success": "periodic eval success (prediction only)", "return_mean": "return per env and update",
-          "pred_acc": "prediction top-1 accuracy", "curriculum_p": "curriculum P(prediction episode)"}
+          "pred_acc": "prediction top-1 accuracy", "pred_acc_seen": "prediction top-1, target already mapped",
+          "curriculum_p": "curriculum P(prediction episode)"}
+
+
+def _plain(labels: dict[str, str], arm: str) -> str:
+    """An arm's display name without its markdown code marks (figures are not markdown)."""
+    return labels.get(arm, arm).strip("`")
 
 
 def _save(fig, path: Path) -> Path:
@@ -54,7 +60,7 @@ def learning_curves(arms: dict[str, list[RunRecord]], labels: dict[str, str], pa
             grid = np.linspace(min(c.index.min() for c in curves), top, points)
             ys = np.stack([np.interp(grid, c.index.to_numpy(float), c.to_numpy(float)) for c in curves])
             colour = f"C{list(labels).index(arm) % 10}"  # one colour per arm in every figure
-            handles[arm] = ax.plot(grid, ys.mean(0), color=colour, label=f"{labels.get(arm, arm)} ({len(curves)})")[0]
+            handles[arm] = ax.plot(grid, ys.mean(0), color=colour, label=f"{_plain(labels, arm)} ({len(curves)})")[0]
             if len(curves) > 1:
                 ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, linewidth=0)
         ax.set_title(CURVES[col], fontsize=9)
@@ -114,7 +120,7 @@ def success_by_k(summary: pd.DataFrame, labels: dict[str, str], blocks: list[str
             lo = np.nan_to_num(m - 100 * rows["ci_low"].to_numpy())
             hi = np.nan_to_num(100 * rows["ci_high"].to_numpy() - m)
             ax.errorbar(k + (i - len(labels) / 2) * 0.04, m, yerr=[lo, hi], marker="o", ms=3, capsize=2,
-                        color=f"C{i % 10}", label=labels[arm])
+                        color=f"C{i % 10}", label=_plain(labels, arm))
         ax.set_xticks(sorted(sub[sub.block == block].k.astype(int).unique()))
         ax.set_title(f"success by number of objects: {block}", fontsize=9)
         ax.set_xlabel("objects (k)", fontsize=8)
@@ -158,7 +164,7 @@ def trajectory_grid(arms: dict[str, list[RunRecord]], labels: dict[str, str], ch
             ax.set_xticks([])
             ax.set_yticks([])
             r = eps.loc[ep]
-            ax.set_title(f"{labels.get(arm, arm)} · ep {ep} ({r['scene']}, k={int(r['k'])}): {int(r['num_found'])} "
+            ax.set_title(f"{_plain(labels, arm)} · ep {ep} ({r['scene']}, k={int(r['k'])}): {int(r['num_found'])} "
                          f"found, SPL {r['spl']:.2f}, {int(r['steps'])} steps", fontsize=8)
     fig.suptitle(f"Trajectories on the same {block} episodes (final maps)", fontsize=10)
     return _save(fig, path)

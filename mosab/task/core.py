@@ -79,7 +79,7 @@ class SearchTask:
         self.episodes: list[Episode | None] = [None] * n
         self.labels = {k: np.zeros(n, t) for k, t in (("waypoint_bin", np.int64), ("waypoint_angle", np.float32),
                                                      ("goal_angle", np.float32), ("goal_dist", np.float32),
-                                                     ("goal_bin", np.int64))}
+                                                     ("goal_bin", np.int64), ("target_seen", bool))}
         self._prediction: np.ndarray | None = None
         self.reset(np.arange(n))
 
@@ -236,6 +236,9 @@ class SearchTask:
         goal_bin = np.floor(np.mod(self.labels["goal_angle"] + width / 2, 2 * np.pi) / width).astype(np.int64)
         self.labels["goal_bin"][:] = np.minimum(goal_bin, self.num_bins - 1)
         self.labels["goal_dist"][:] = np.where(has, d[rows, closest], 0.0)
+        # is the closest target already on the map?  Only then is its direction inferable
+        # from the observation; before, the label is an exploration guess (diagnostics)
+        self.labels["target_seen"][:] = has & self.map.seen[rows, closest]
 
     # -- observations -------------------------------------------------------------
     def state(self) -> np.ndarray:

@@ -13,7 +13,11 @@
 
 Everything but ``direction`` is computed from predictions, poses, collisions,
 actions and the goal, never from the ground truth, so the prediction head may
-consume :data:`HEAD_SLOTS` without seeing the label.
+consume :data:`HEAD_SLOTS` without seeing the label.  By default
+(``model.head.state_slots`` in conf/head/) it does not read ``prev_action``: in
+ground-truth episodes the action is the policy's answer to the ground-truth
+direction, so a head reading it can decode the label from the behaviour, a
+shortcut that fails in prediction episodes (see the README).
 """
 from __future__ import annotations
 

@@ -140,7 +140,7 @@ class Trainer:
             for idx in torch.randperm(flat.numel()).split(int(t.minibatch)):
                 if len(idx) < 2:  # BatchNorm needs two samples; one leftover sample is skipped
                     continue
-                mb = flat[idx].clone()
+                mb = flat[idx]  # indexing copies already (a TensorDict clone would copy the crops again)
                 with self._autocast():
                     m.encoder(mb)
                 feat = mb["map_feat"].float()
@@ -243,8 +243,12 @@ class Trainer:
                "time_collect_s": round(t_collect, 3), "time_update_s": round(t_update, 3),
                "curriculum_p": round(self.curriculum.probability(), 4),
                **{k: round(v, 6) for k, v in stats.items()}}
-        if self.model.head is not None:
-            row["pred_acc"] = round(float(batch["pred_correct"].float().mean()), 4)
+        if self.model.head is not None:  # top-1 overall, and split by whether the target is on the map yet
+            correct, seen = batch["pred_correct"].float(), batch["target_seen"]
+            row["pred_acc"] = round(float(correct.mean()), 4)
+            row["pred_acc_seen"] = round(float(correct[seen].mean()), 4) if seen.any() else float("nan")
+            row["pred_acc_unseen"] = round(float(correct[~seen].mean()), 4) if (~seen).any() else float("nan")
+            row["target_seen_frac"] = round(float(seen.float().mean()), 4)
         log_std = [p for n, p in self.model.actor.named_parameters() if n.endswith("log_std")]
         if log_std:
             row["action_std"] = round(float(log_std[0].detach().exp().mean()), 4)
