@@ -39,3 +39,12 @@ def test_bench_env_contract_for_presets(tmp_path):
         result = json.loads(res.stdout.strip().splitlines()[-1])
         assert result["what"] == "env" and (result["coarse_px"], result["fine_px"]) == sizes
         assert result["env_steps_per_s"] > 0 and result["num_envs"] >= 1 and result["reset_ms_median"] > 0
+
+
+def test_bench_train_contract(tmp_path):
+    res = run_mosab("bench", "train", "preset=smoke", "bench.updates=1", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    result = json.loads(res.stdout.strip().splitlines()[-1])
+    assert result["what"] == "train" and result["env_steps_per_s"] > 0
+    shares = [result[f"share_{k}"] for k in ("env", "forward", "update")]
+    assert all(0 < s < 1 for s in shares) and sum(shares) <= 1.0 + 1e-6

@@ -167,6 +167,22 @@ def test_a_head_config_without_state_slots_reads_every_allowed_slot():
     assert _head_slots(OmegaConf.create({"state_slots": ["goal", "collision"]})) == ("collision", "goal")
 
 
+def test_resnet18_weights_load_from_a_local_file_and_survive_the_init(tmp_path):
+    from mosab.agents.encoders import ResNet18Trunk
+
+    torch.manual_seed(123)
+    weights = {**ResNet18Trunk().state_dict(), "fc.weight": torch.zeros(1000, 512), "fc.bias": torch.zeros(1000)}
+    torch.save(weights, tmp_path / "resnet18.pth")  # a torchvision resnet18 state dict has these names
+    tr = trainer(tmp_path / "run", "encoder=paper", "obs.coarse_px=40", "obs.fine_px=40", "world.num_envs=2",
+                 f"model.encoder.coarse.weights={tmp_path / 'resnet18.pth'}")
+    loaded = tr.model.encoder.module.coarse.trunk.state_dict()
+    assert all(torch.equal(loaded[k], v) for k, v in weights.items() if not k.startswith("fc."))
+    torch.save({"conv1.weight": torch.zeros(64, 3, 7, 7)}, tmp_path / "partial.pth")
+    with pytest.raises(ConfigError, match="partial.pth.*missing"):
+        trainer(tmp_path / "bad", "encoder=paper", "obs.coarse_px=40", "obs.fine_px=40", "world.num_envs=2",
+                f"model.encoder.coarse.weights={tmp_path / 'partial.pth'}")
+
+
 def test_checkpoint_round_trip_and_resume(tmp_path):
     tr = trainer(tmp_path, "train.eval_every=0", "train.total_steps=256", "train.checkpoint_every=1")
     tr.train()
