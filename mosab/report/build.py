@@ -126,8 +126,9 @@ def _protocol(arms, blocks, reference) -> list[str]:
                    f"seeded by `eval.seed={ev.get('seed')}`), k = {k_range} objects, at most "
                    f"{eval_task.get('max_steps')} steps; learned agents act on their own predictions with "
                    "deterministic actions (best checkpoint by periodic evaluation).")
-    overrides = [o for o in r.info.get("overrides", [])
-                 if not o.startswith(("seed=", "+ablation=", "command=", "report.", "hydra."))]
+    every = [set(run.info.get("overrides", [])) for runs in arms.values() for run in runs]
+    overrides = [o for o in r.info.get("overrides", []) if all(o in e for e in every)
+                 and not o.startswith(("seed=", "+ablation=", "command=", "report.", "hydra."))]
     out.append(f"- Common overrides of the study: `{' '.join(overrides) or '(none)'}`; reference arm: "
                f"`{reference}`.")
     out.append("")
