@@ -60,8 +60,7 @@ class MultiObjectSearchGym(gym.Env):
     def _obs_info(self):
         o = self.task.observe()
         obs = {k: o[k][0] for k in ("coarse_map", "fine_map", "state")}
-        info = {k: o[k][0] for k in ("goal", "waypoint_bin", "waypoint_angle", "goal_angle", "goal_dist", "goal_bin",
-                                     "target_seen")}
+        info = {k: o[k][0] for k in ("goal", *self.task.labels)}
         info.update({k: v[0] for k, v in self.task.info().items()})
         return obs, info
 

@@ -8,8 +8,9 @@ is carried from step to step when the agent does not write it.
 
 Outputs: ``coarse_map``/``fine_map`` uint8 [N, 3, S, S], ``state`` float32,
 ``goal``, the labels (``waypoint_bin``, ``waypoint_angle``, ``goal_angle``,
-``goal_dist``, ``goal_bin``, ``target_seen``) and per-episode statistics (``num_found``, ``k``, ``success``,
-``path_length``, ``ref_optimal``, ``ref_greedy``, ...).  Partial resets follow
+``goal_dist``, ``goal_bin``, ``target_seen``) and per-episode statistics
+(``num_found``, ``k``, ``success``, ``path_length``, ``ref_optimal``,
+``ref_greedy``, ...).  Partial resets follow
 torchrl's ``_reset`` mask; ``terminated`` (all found, or too many collisions) and
 ``truncated`` (step limit) are declared separately.
 """
@@ -26,7 +27,6 @@ from mosab.task.core import SearchTask
 _INT_STATS = ("num_found", "k", "steps", "collisions")
 _FLOAT_STATS = ("path_length", "ref_optimal", "ref_greedy")
 _BOOL_STATS = ("success", "pred_episode")
-_BOOL_LABELS = ("target_seen",)
 
 
 class MultiObjectSearchEnv(EnvBase):
@@ -49,7 +49,8 @@ class MultiObjectSearchEnv(EnvBase):
                 "waypoint_angle": flt((n,)), "goal_angle": flt((n,)), "goal_dist": flt((n,))}
         spec.update({k: Unbounded(shape=(n,), dtype=torch.int64, device=device) for k in _INT_STATS})
         spec.update({k: flt((n,)) for k in _FLOAT_STATS})
-        spec.update({k: Categorical(2, shape=(n,), dtype=torch.bool, device=device) for k in _BOOL_STATS + _BOOL_LABELS})
+        spec.update({k: Categorical(2, shape=(n,), dtype=torch.bool, device=device)
+                     for k in (*_BOOL_STATS, "target_seen")})
         self.observation_spec = Composite(spec, shape=(n,))
         self.state_spec = Composite(prediction=Bounded(0.0, 1.0, shape=(n, b), dtype=torch.float32, device=device),
                                     shape=(n,))
