@@ -143,3 +143,24 @@ def test_world_config_errors_name_the_key():
     with pytest.raises(ConfigError, match="velocities must be > 0"):
         WorldConfig.from_dict({"robot": {"max_linear_mps": -0.5}})
     assert WorldConfig.from_dict({"num_envs": 3.0}).num_envs == 3
+
+
+def test_large_batches_split_over_threads_give_the_same_steps_as_small_ones(monkeypatch):
+    """The serial copy of each kernel (small batches) and the parallel one agree."""
+    from mosab.sim import batched
+
+    n = batched.PARALLEL_MIN_ENVS
+
+    def rollout() -> tuple:
+        world = World(PROCEDURAL, WorldConfig(num_envs=n), seed=3)
+        acts = np.random.default_rng(0).uniform(-1, 1, (60, world.num_envs, 2))
+        for a in acts:
+            world.step(a)
+            scan = world.scan()
+        return world.pose.copy(), world.collision_count.copy(), scan.depth.copy(), scan.goal_seen.copy()
+
+    split = rollout()
+    monkeypatch.setattr(batched, "PARALLEL_MIN_ENVS", 10**9)
+    serial = rollout()
+    for a, b in zip(split, serial):
+        np.testing.assert_array_equal(a, b)

@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit, prange
 
 from mosab.agents.base import parse_params
+from mosab.sim.batched import batched_kernel
 from mosab.sim.geodesic import descend
 from mosab.sim.kernels import segment_free
 
@@ -49,7 +50,7 @@ class FollowerConfig:
         return parse_params(cls, dict(params or {}), f"{agent} follower")
 
 
-@njit(parallel=True, cache=True)
+@batched_kernel
 def carrot(fields, goal, trav, h, w_, origin, cell_m, pose, lookahead_m):
     """Carrot of each env on the steepest-descent path of ``fields[n, goal[n]]``
     (``[N, K, H, W]``, any grid of ``cell_m`` cells; ``trav`` ``[N, H, W]`` the

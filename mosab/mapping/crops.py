@@ -40,6 +40,7 @@ from functools import lru_cache
 import numpy as np
 from numba import njit, prange
 
+from mosab.sim.batched import batched_kernel
 from mosab.mapping.palette import priority
 from mosab.mapping.semantic_map import NUM_LEVELS, SemanticMap
 from mosab.sim.world import World
@@ -103,7 +104,7 @@ def _clip(x0, dx, hi, margin, j0, j1):
     return max(j0, int(math.floor(max(a, j0 - 1.0)))), min(j1, int(math.ceil(min(b, j1 + 1.0))) + 1)
 
 
-@njit(parallel=True, cache=True)
+@batched_kernel
 def _crops(codes, h, w_, origin, cell_m, pose, cos_yaw, sin_yaw, size, pixel_m, k, prio, lut,
            robot_span, robot_rgb, pred, pred_rgb, marks, out):
     """out[n, :, i, :] for every env n and output row i (see the module doc).

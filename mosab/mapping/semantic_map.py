@@ -32,6 +32,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from mosab.sim.batched import batched_kernel
 from mosab.mapping.palette import NUM_TARGET_CATEGORIES, Code, Palette, code_of_class, priority
 from mosab.sim.world import Scan, World
 
@@ -64,7 +65,7 @@ def _put(l0, l1, l2, prio, n, r, c, code):
         _pool_block(l2, l1, prio, n, r >> 2, c >> 2)
 
 
-@njit(parallel=True, cache=True)
+@batched_kernel
 def _pool_level(dst, src, prio):
     """Recompute a whole level from the one below (after the buffers grew)."""
     for n in prange(dst.shape[0]):
@@ -87,7 +88,7 @@ def _paint_disc(l0, l1, l2, prio, n, hn, wn, ox, oy, cell_m, x, y, radius, code,
                 _put(l0, l1, l2, prio, n, r, c, code)
 
 
-@njit(parallel=True, cache=True)
+@batched_kernel
 def _integrate(l0, l1, l2, prio, paint, classes, h, w_, origin, cell_m, pose, cells, count, code_of_cls,
                trace_radius, goal_xy, goal_radius, goal_active, goal_seen, target_category, wanted, seen):
     """One step of every env: ray cells, the trace disc, then the seen targets

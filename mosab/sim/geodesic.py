@@ -22,6 +22,7 @@ from typing import Sequence
 import numpy as np
 from numba import njit, prange
 
+from mosab.sim.batched import batched_kernel
 from mosab.sim.kernels import _open
 
 _SQRT2 = math.sqrt(2.0)
@@ -264,7 +265,7 @@ def _finite(field, hn, wn, r, c):
     return 0 <= r < hn and 0 <= c < wn and field[r, c] < math.inf
 
 
-@njit(parallel=True, cache=True)
+@batched_kernel
 def lookup(fields, h, w_, origin, cell_m, pose):
     """float32 [N, K] geodesic distance (m) from each robot to each target of
     ``fields`` [N, K, Hmax, Wmax] (see :func:`_lookup_one` for the continuous
@@ -308,7 +309,7 @@ def descend(field, trav, n, hn, wn, r, c, cell_m, lookahead_m):
     return r, c, field[r, c] == 0.0
 
 
-@njit(parallel=True, cache=True)
+@batched_kernel
 def waypoint(fields, goal, trav, h, w_, origin, cell_m, pose, lookahead_m=0.5):
     """Waypoint along the (penalised) shortest path of each env's chosen target.
 

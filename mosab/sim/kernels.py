@@ -9,7 +9,8 @@ Data layout.  N env slots keep their scene grids in fixed buffers
 columns, y along rows, yaw counter-clockwise from +x.
 
 Every kernel loops over envs (or envs x rays) with ``prange``; no iteration
-depends on another, so results do not depend on the thread count.  ``fastmath``
+depends on another, so results do not depend on the thread count, nor on
+whether :mod:`mosab.sim.batched` runs the kernel's serial copy (small batches).  ``fastmath``
 stays off so runs are bit-for-bit reproducible.
 
 Both the motion check and the camera walk the grid with an exact
@@ -25,6 +26,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from mosab.sim.batched import batched_kernel
 from mosab.sim.scene import SemanticClass
 
 #: Class reported for a ray that leaves the env's extent (cells outside are walls).
@@ -157,7 +159,7 @@ def _move_one(pose, n, v, w, dt, substeps, trav, hn, wn, ox, oy, cell_m):
     return collided, dist
 
 
-@njit(parallel=True, cache=True)
+@batched_kernel
 def integrate_motion(pose, v, w, dt, substeps, trav, h, w_, origin, cell_m,
                      out_collided, out_dist):
     """Advance every robot by one control step of differential drive.
@@ -263,7 +265,7 @@ def _disc_entry(px, py, dx, dy, radius):
     return max(t0 - half, 0.0)
 
 
-@njit(parallel=True, cache=True)
+@batched_kernel
 def cast_rays(pose, classes, h, w_, origin, cell_m, blocks_ray, fov_rad, num_rays,
               max_range, cam_offset_m, obj_xy, obj_radius, obj_active,
               out_depth, out_hit_class, out_cells, out_count, out_obj_seen):
@@ -317,7 +319,7 @@ def cast_rays(pose, classes, h, w_, origin, cell_m, blocks_ray, fov_rad, num_ray
         out_obj_seen[n, k] = seen
 
 
-@njit(parallel=True, cache=True)
+@batched_kernel
 def ray_objects(pose, fov_rad, num_rays, cam_offset_m, obj_xy, obj_radius, obj_active,
                 depth, out_obj, out_obj_depth):
     """Per ray, the nearest active target disc it enters before its ``depth``
