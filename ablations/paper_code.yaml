@@ -11,4 +11,5 @@ curriculum:
   every: 5
 world:
   geodesic:
+    label: grid
     waypoint_m: 0.7

@@ -41,7 +41,9 @@ world:
     connectivity: 8      # 8 or 16
     margin_m: 0.2        # waypoint paths keep 0.2 m from obstacles where passages allow
     penalty: 4.0
-    waypoint_m: 0.5      # the label's lookahead along the path (paper: 0.4-0.55 m)
+    label: sight         # sight: first leg of the string-pulled shortest path (any angle) | grid: the grid walk
+    sight_horizon_m: 4.0 # sight: how far along the path its first corner is looked for
+    waypoint_m: 0.5      # grid: the label's lookahead along the path (paper: 0.4-0.55 m)
     num_bins: 12
 
 task:                    # episodes, found rule, rewards, episode ends (paper values)
@@ -75,6 +77,7 @@ model:
   fusion: late           # late (state MLP + narrow LayerNorm'd map projection) | early (the paper's SB3 MLP)
   hidden: 64             # actor and critic MLP width
   map_proj: 32           # width of the map projection in late fusion
+  critic_map_grad: true  # false: the critic reads the map features detached (the value loss leaves the encoder alone)
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000
@@ -108,6 +111,14 @@ bench:
   num_envs: [1, 16, 64]
   threads: 2             # numba threads
   updates: 3             # `bench train`: measured PPO updates (after one warm-up)
+  side_by_side: true     # `bench train`: also time two 1-thread training processes together (a study on 2 cores)
+  sb3_vec: auto          # `bench sb3`: SB3's VecEnv: dummy | subproc | auto (the faster on a short probe)
+  predictor:             # `bench predictor` (mosab/eval/predictor.py); checkpoint=<run> adds variants B and C
+    behaviour: sgolam    # whose rollouts make the datasets: sgolam | oracle | random | checkpoint
+    action_noise: 0.0    # Gaussian noise added to the behaviour's actions (e.g. a noisy oracle)
+    budget: default      # tiny | default (<= 15 min on 2 cores) | large (3x the train data)
+    epochs: null         # supervised epochs (null: the budget's)
+    lr: 5.0e-4           # Adam, for variants A and B
 
 show:
   out: reports/world     # `mosab show world` writes its pictures and page here

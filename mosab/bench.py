@@ -20,7 +20,10 @@ from mosab.runinfo import set_threads
 
 
 def run(cfg, run_dir):
-    benches = {"world": bench_world, "env": bench_env, "train": bench_train, "fuzz": bench_fuzz}
+    from mosab.bench_sb3 import bench_sb3  # its own module: stable-baselines3 is an optional extra
+
+    benches = {"world": bench_world, "env": bench_env, "train": bench_train, "fuzz": bench_fuzz, "sb3": bench_sb3,
+               "predictor": bench_predictor}
     if cfg.what not in benches:
         raise ConfigError(f"unknown benchmark {cfg.what!r}; choose one of: {', '.join(benches)} (mosab bench <what>)")
     set_threads(int(cfg.bench.threads), torch_too=False)
@@ -172,9 +175,33 @@ def bench_env(cfg) -> dict:
             "memory_mb_per_env": round(per_env / n / 2**20, 2)}
 
 
+def train_update(trainer) -> float:
+    """One full PPO update as ``mosab train`` runs it (collect, advantages, update);
+    returns the seconds in the update phase."""
+    trainer.modules.eval()
+    batch = trainer.collect()
+    trainer.advantages(batch)
+    trainer.modules.train()
+    t0 = time.perf_counter()
+    trainer.update(batch)
+    return time.perf_counter() - t0
+
+
+def time_train_updates(trainer, updates: int) -> tuple[float, float]:
+    """(wall seconds, seconds in the update phase) of ``updates`` full updates; the
+    trainer's env and forward timers count from zero over the same window."""
+    trainer.timers.update(forward=0.0, env=0.0)
+    t_update, t0 = 0.0, time.perf_counter()
+    for _ in range(updates):
+        t_update += train_update(trainer)
+    return time.perf_counter() - t0, t_update
+
+
 def bench_train(cfg) -> dict:
     """End-to-end PPO training (collect + GAE + update) for the configured preset:
-    env-steps/s and the share of time in the env, the rollout forward and the update."""
+    env-steps/s and the share of time in the env, the rollout forward and the update;
+    with ``bench.side_by_side``, also two 1-thread training processes run together
+    (how a study uses 2 cores)."""
     import tempfile
     from pathlib import Path
 
@@ -183,35 +210,97 @@ def bench_train(cfg) -> dict:
     updates = int(cfg.bench.updates)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(cfg, Path(tmp))
-        per_update = trainer.task.num_envs * int(cfg.train.rollout_steps)
-
-        def one_update():
-            trainer.modules.eval()
-            batch = trainer.collect()
-            trainer.advantages(batch)
-            trainer.modules.train()
-            t0 = time.perf_counter()
-            trainer.update(batch)
-            return time.perf_counter() - t0
-
-        one_update()  # warm-up
-        trainer.timers.update(forward=0.0, env=0.0)
-        t_update, t0 = 0.0, time.perf_counter()
-        for _ in range(updates):
-            t_update += one_update()
-        wall = time.perf_counter() - t0
+        num_envs = trainer.task.num_envs
+        per_update = num_envs * int(cfg.train.rollout_steps)
+        train_update(trainer)  # warm-up
+        wall, t_update = time_train_updates(trainer, updates)
+        timers = dict(trainer.timers)
+        del trainer  # its envs and batch buffers must not sit in memory beside the two processes below
     steps = per_update * updates
-    return {"what": "train", "num_envs": trainer.task.num_envs,
-            "coarse_px": int(cfg.obs.coarse_px), "fine_px": int(cfg.obs.fine_px),
-            "encoders": [str(cfg.model.encoder.coarse.name) if cfg.model.encoder.coarse else None,
-                         str(cfg.model.encoder.fine.name) if cfg.model.encoder.fine else None],
-            "rollout_steps": int(cfg.train.rollout_steps), "minibatch": int(cfg.train.minibatch),
-            "epochs": int(cfg.train.epochs), "bf16": bool(cfg.train.bf16), "updates": updates,
-            "env_steps_per_s": round(steps / wall, 1),
-            "share_env": round(trainer.timers["env"] / wall, 3),
-            "share_forward": round(trainer.timers["forward"] / wall, 3),
-            "share_update": round(t_update / wall, 3),
-            "hours_per_4_5M_steps": round(4.5e6 / (steps / wall) / 3600, 2)}
+    out = {"what": "train", "num_envs": num_envs,
+           "coarse_px": int(cfg.obs.coarse_px), "fine_px": int(cfg.obs.fine_px),
+           "encoders": [str(cfg.model.encoder.coarse.name) if cfg.model.encoder.coarse else None,
+                        str(cfg.model.encoder.fine.name) if cfg.model.encoder.fine else None],
+           "rollout_steps": int(cfg.train.rollout_steps), "minibatch": int(cfg.train.minibatch),
+           "epochs": int(cfg.train.epochs), "bf16": bool(cfg.train.bf16), "updates": updates,
+           "env_steps_per_s": round(steps / wall, 1),
+           "share_env": round(timers["env"] / wall, 3),
+           "share_forward": round(timers["forward"] / wall, 3),
+           "share_update": round(t_update / wall, 3),
+           "hours_per_4_5M_steps": round(4.5e6 / (steps / wall) / 3600, 2),
+           "aggregate_env_steps_per_s": None, "side_by_side_env_steps_per_s": None}
+    if bool(cfg.bench.side_by_side):
+        rates = _side_by_side(cfg, updates)
+        out.update(aggregate_env_steps_per_s=round(sum(rates), 1),
+                   side_by_side_env_steps_per_s=[round(r, 1) for r in rates])
+    return out
+
+
+def _side_by_side(cfg, updates: int, jobs: int = 2) -> list[float]:
+    """env-steps/s of ``jobs`` training processes with ``train.threads=1`` (torch and
+    numba), seeds ``seed``, ``seed + 1``, ..., whose timed updates start together after
+    each one's warm-up: what ``hydra/launcher=parallel train.threads=1`` gets per job."""
+    import multiprocessing as mp
+    import queue
+
+    ctx = mp.get_context("spawn")  # fork after torch has started its threads is unsafe
+    plain = OmegaConf.to_container(cfg, resolve=True)  # a plain dict pickles into a spawned process
+    plain["train"]["threads"] = 1
+    barrier, results = ctx.Barrier(jobs), ctx.Queue()
+    procs = [ctx.Process(target=_side_by_side_job, args=(plain, i, updates, barrier, results), daemon=True)
+             for i in range(jobs)]
+    for p in procs:
+        p.start()
+    rates: dict[int, float] = {}
+    try:
+        while len(rates) < jobs:
+            try:
+                index, rate, error = results.get(timeout=5.0)
+            except queue.Empty:  # a job killed outright (e.g. out of memory) never reports
+                dead = [p.exitcode for p in procs if p.exitcode not in (None, 0)]
+                if dead:
+                    raise RuntimeError(f"bench train: a side-by-side job died (exit code {dead[0]})") from None
+                continue
+            if error is not None:
+                raise RuntimeError(f"bench train: side-by-side job {index} failed: {error}")
+            rates[index] = rate
+    finally:
+        barrier.abort()  # releases a job still waiting for a partner that failed (no-op once all passed)
+        for p in procs:
+            p.join(timeout=30)
+            if p.is_alive():
+                p.terminate()
+    return [rates[i] for i in range(jobs)]
+
+
+def _side_by_side_job(plain: dict, index: int, updates: int, barrier, results) -> None:
+    """One side-by-side process: warm-up update, wait for the others, time ``updates`` updates."""
+    import tempfile
+    from pathlib import Path
+
+    from mosab.runinfo import seed_everything
+    from mosab.train.ppo import Trainer
+
+    try:
+        cfg = OmegaConf.create(plain)
+        cfg.seed = int(cfg.seed) + index  # like a study's seeds: not the same episodes twice
+        seed_everything(int(cfg.seed))
+        with tempfile.TemporaryDirectory() as tmp:
+            trainer = Trainer(cfg, Path(tmp))  # sets torch and numba to train.threads = 1
+            train_update(trainer)  # warm-up (numba caches, allocator)
+            barrier.wait()
+            wall, _ = time_train_updates(trainer, updates)
+        results.put((index, trainer.task.num_envs * int(cfg.train.rollout_steps) * updates / wall, None))
+    except BaseException as err:  # report it (before the partner's broken barrier) instead of a silent exit
+        results.put((index, None, f"{type(err).__name__}: {err}"))
+        barrier.abort()
+
+
+def bench_predictor(cfg) -> dict:
+    """The direction label's predictability on fixed datasets (:mod:`mosab.eval.predictor`)."""
+    from mosab.eval.predictor import run
+
+    return run(cfg)
 
 
 def bench_fuzz(cfg) -> dict:

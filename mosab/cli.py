@@ -135,34 +135,81 @@ def run_job(command: str, what: str | None, overrides: list[str]) -> int:
 
 
 def _run(task, cfg):
-    """Shared prologue of every job: guards, run.json, seeding; user errors -> exit 2
-    (a diverged training run 3, one stopped by SIGTERM 143)."""
+    """Every job: the shared prologue, then the task; user errors -> exit 2 (a
+    diverged training run 3, one stopped by SIGTERM 143).  A failing job of a sweep
+    (``-m``) instead records its error in ``<run_dir>/failed.json`` and returns, so
+    that its siblings still run under every launcher; the sweep exits non-zero once
+    all jobs are done and the report is written (:mod:`mosab.report.callback`)."""
+    from mosab.errors import MosabError, Stopped
+
+    try:
+        return _job(task, cfg)
+    except Stopped as err:  # preempted, not failed: SLURM/submitit requeue on this exit
+        _fail(str(err), err.exit_code, "stopped")
+    except Exception as err:
+        run_dir = _sweep_job_dir()
+        if run_dir is None:
+            if isinstance(err, MosabError):
+                _fail(str(err), err.exit_code)
+            raise  # a bug: its traceback
+        return _record_failure(run_dir, err)
+
+
+def _job(task, cfg):
+    """Guards, run.json and seeding, then ``task(cfg, run_dir)``."""
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
     from mosab import guard, io, runinfo
-    from mosab.errors import MosabError, Stopped
+    from mosab.errors import ConfigError
+    from mosab.run_folder import FAILED_FILE
 
     if isinstance(cfg.get("ablation"), (str, int, float)):
         # Hydra turns `+ablation=x` into a plain string key when the ablation group
         # is not on the search path: never run the base config under an ablation's name.
-        _fail(f"ablation {cfg.ablation!r} was not applied: the `ablation` config group was not found")
-    try:
-        guard.check_types(cfg)
-    except MosabError as err:
-        _fail(str(err))
+        raise ConfigError(f"ablation {cfg.ablation!r} was not applied: the `ablation` config group was not found")
+    guard.check_types(cfg)
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
+    (run_dir / FAILED_FILE).unlink(missing_ok=True)  # a job run again in its folder starts clean
     choices = OmegaConf.to_container(hc.runtime.choices)
     io.write_json(run_dir / "run.json", runinfo.run_info(
         int(cfg.seed), {"command": cfg.command, "what": cfg.what, "arm": cfg.arm,
                         "choices": {k: v for k, v in choices.items() if not k.startswith("hydra/")},
                         "overrides": list(hc.overrides.task), "run_dir": str(run_dir)}))
     runinfo.seed_everything(int(cfg.seed))
-    try:
-        return task(cfg, run_dir)
-    except (MosabError, Stopped) as err:
-        _fail(str(err), err.exit_code, "stopped" if isinstance(err, Stopped) else "error")
+    return task(cfg, run_dir)
+
+
+def _sweep_job_dir() -> Path | None:
+    """This job's run folder if it is one job of a sweep, else None."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if not HydraConfig.initialized():
+        return None
+    hc = HydraConfig.get()
+    return Path(hc.runtime.output_dir) if hc.mode == RunMode.MULTIRUN else None
+
+
+def _record_failure(run_dir: Path, err: Exception) -> dict:
+    """Write ``failed.json`` (the one-line error, the exit code) for a failed sweep job."""
+    import traceback
+
+    from mosab import io
+    from mosab.errors import MosabError
+    from mosab.run_folder import FAILED_FILE
+
+    if isinstance(err, MosabError):
+        message, code = str(err), err.exit_code
+    else:  # a bug: keep its traceback in the job's log
+        traceback.print_exc()
+        message, code = f"{type(err).__name__}: {err}", 1
+    message = " ".join(message.split())
+    io.write_json(run_dir / FAILED_FILE, {"error": message, "exit_code": code, "type": type(err).__name__})
+    print(f"mosab: error: {message} (sweep job {run_dir.name} failed; the others go on: {run_dir / FAILED_FILE})",
+          file=sys.stderr)
+    return {"failed": message, "exit_code": code}
 
 
 def _fail(message: str, code: int = 2, kind: str = "error") -> int:
@@ -176,6 +223,7 @@ def resume(args: list[str]) -> int:
 
     from mosab import io, runinfo
     from mosab.errors import MosabError, Stopped
+    from mosab.run_folder import FAILED_FILE
 
     if len(args) != 1:
         return _fail("usage: mosab resume <run_dir>")
@@ -194,6 +242,7 @@ def resume(args: list[str]) -> int:
         run_arm(cfg, run_dir)  # the rest of the training, then the arm's evaluation
     except (MosabError, Stopped) as err:
         return _fail(str(err), err.exit_code, "stopped" if isinstance(err, Stopped) else "error")
+    (run_dir / FAILED_FILE).unlink(missing_ok=True)  # a failed sweep job, now complete
     return 0
 
 

@@ -13,8 +13,7 @@ from pathlib import Path
 from omegaconf import OmegaConf, open_dict
 
 from mosab.errors import ConfigError
-
-EVAL_DIR = "eval"
+from mosab.run_folder import EVAL_DIR
 
 
 def run_arm(cfg, run_dir: Path) -> dict:

@@ -1,9 +1,15 @@
 """`mosab bench world` output contract and the world tour (`make run`)."""
 from __future__ import annotations
 
+import importlib.util
 import json
+import statistics
 
+import pytest
 from conftest import run_mosab
+
+needs_sb3 = pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None,
+                               reason="stable-baselines3 (the sb3 extra) not installed")
 
 
 def test_bench_world_ends_with_one_json_line(tmp_path):
@@ -48,3 +54,100 @@ def test_bench_train_contract(tmp_path):
     assert result["what"] == "train" and result["env_steps_per_s"] > 0
     shares = [result[f"share_{k}"] for k in ("env", "forward", "update")]
     assert all(0 < s < 1 for s in shares) and sum(shares) <= 1.0 + 1e-6
+    # two 1-thread training processes side by side (bench.side_by_side, on by default)
+    side = result["side_by_side_env_steps_per_s"]
+    assert len(side) == 2 and all(r > 0 for r in side)
+    assert result["aggregate_env_steps_per_s"] == pytest.approx(sum(side), abs=0.11)
+
+
+@needs_sb3
+def test_bench_sb3_contract(tmp_path):
+    """SB3's PPO vs mosab's trainer, alternating, on a tiny budget; VecEnv chosen by the probe."""
+    res = run_mosab("bench", "sb3", "preset=smoke", "world.num_envs=2", "train.rollout_steps=16", "bench.updates=1",
+                    "bench.repeats=2", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.strip().splitlines()
+    assert sum(line.startswith("pair ") for line in lines) == 2
+    result = json.loads(lines[-1])
+    assert result["what"] == "sb3" and result["sb3_vec_env"] in ("dummy", "subproc")
+    assert set(result["sb3_vec_probe_env_steps_per_s"]) == {"dummy", "subproc"}
+    assert (result["num_envs"], result["rollout_steps"], result["minibatch"], result["epochs"]) == (2, 16, 64, 2)
+    mosab_by, sb3_by = result["mosab_env_steps_per_s_by_pair"], result["sb3_env_steps_per_s_by_pair"]
+    assert len(mosab_by) == len(sb3_by) == len(result["ratios"]) == 2
+    assert all(v > 0 for v in [*mosab_by, *sb3_by, result["mosab_env_steps_per_s"], result["sb3_env_steps_per_s"]])
+    assert result["mosab_env_steps_per_s"] == pytest.approx(statistics.median(mosab_by), abs=0.11)
+    assert result["sb3_env_steps_per_s"] == pytest.approx(statistics.median(sb3_by), abs=0.11)
+    # documented: each pair's ratio is mosab/sb3 of that pair, ratio_median their median
+    for ratio, a, b in zip(result["ratios"], mosab_by, sb3_by):
+        assert ratio == pytest.approx(a / b, rel=0.01, abs=0.002)
+    assert result["ratio_median"] == pytest.approx(statistics.median(result["ratios"]), abs=0.002)
+    assert json.loads((tmp_path / "run" / "bench.json").read_text()) == result
+
+
+@needs_sb3
+def test_bench_sb3_uses_mosabs_encoder_and_widths():
+    from hydra import compose, initialize_config_module
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from torch import nn
+
+    from mosab.agents.policy import build_model
+    from mosab.bench_sb3 import _env_args, _make_env, _sb3_ppo
+    from mosab.task.core import build_task
+
+    with initialize_config_module("mosab.conf", version_base="1.3"):
+        cfg = compose("config", overrides=["command=bench", "what=sb3", "preset=smoke", "world.num_envs=1",
+                                           "train.minibatch=32"])
+    model = _sb3_ppo(cfg, DummyVecEnv([lambda: _make_env(_env_args(cfg))]))
+    task = build_task(cfg)
+    ours = build_model(cfg, task.observe(), task.num_bins, task.task_cfg.history, task.task_cfg.num_categories)
+    shapes = lambda m: [tuple(p.shape) for p in m.parameters()]
+    extractor = model.policy.features_extractor
+    assert shapes(extractor.encoder) == shapes(ours.encoder)
+    assert extractor.features_dim == ours.encoder.module.out_dim + task.observe()["state"].shape[1]
+    for net in (model.policy.mlp_extractor.policy_net, model.policy.mlp_extractor.value_net):
+        linears = [m for m in net if isinstance(m, nn.Linear)]
+        assert [lin.out_features for lin in linears] == [int(cfg.model.hidden)] * 2
+        assert all(isinstance(m, nn.Tanh) for m in net if not isinstance(m, nn.Linear))
+    assert (model.n_steps, model.batch_size, model.n_epochs) == (32, 32, 2)
+
+
+def test_bench_sb3_without_stable_baselines3_is_a_config_error(monkeypatch):
+    import sys
+
+    from mosab.bench_sb3 import _require_sb3
+    from mosab.errors import ConfigError
+
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import now raises ImportError
+    with pytest.raises(ConfigError, match=r"pip install -e \"\.\[sb3\]\""):
+        _require_sb3()
+
+
+def test_bench_predictor_contract(tmp_path):
+    """Datasets from SGoLAM rollouts; variants A-D scored on unseen apartments (tiny budget)."""
+    run_dir = tmp_path / "train"
+    res = run_mosab("train", "preset=smoke", "eval.after_train=false", "train.eval_every=0", f"hydra.run.dir={run_dir}",
+                    cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    res = run_mosab("bench", "predictor", "preset=smoke", "bench.predictor.budget=tiny", f"checkpoint={run_dir}",
+                    f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    result = json.loads(res.stdout.strip().splitlines()[-1])
+    assert result["what"] == "predictor" and result["behaviour"] == "sgolam" and result["label"] == "sight"
+    assert result["train_samples"] > 0 and result["test_samples"] > 0
+    for variant in ("A_scratch", "B_frozen_encoder", "C_checkpoint_head", "D_majority", "D_mapped_bearing"):
+        for key in ("top1", "within1", "top1_target_mapped", "top1_target_unmapped"):
+            value = result[f"{variant}_{key}"]
+            assert value != value or 0.0 <= value <= 1.0  # NaN only when no test sample is of that kind
+        assert result[f"{variant}_top1"] <= result[f"{variant}_within1"]
+    assert result["top1_unseen_apartments"] == result["A_scratch_top1"]
+    for key in ("top1_target_mapped", "top1_target_unmapped"):
+        assert key in result
+    # the bearing baseline is exact on mapped targets in straight-line reach, never worse than the majority bin there
+    if result["test_target_mapped_frac"] > 0:
+        assert result["D_mapped_bearing_top1_target_mapped"] >= result["D_majority_top1_target_mapped"]
+
+
+def test_bench_predictor_rejects_an_unknown_behaviour(tmp_path):
+    res = run_mosab("bench", "predictor", "preset=smoke", "bench.predictor.behaviour=nobody",
+                    f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert res.returncode == 2 and "bench.predictor.behaviour must be one of" in res.stderr

@@ -11,6 +11,7 @@ import pytest
 from conftest import run_mosab
 from mosab.agents.simple import OracleAgent, RandomAgent
 from mosab.eval.evaluate import run_episodes
+from mosab.eval.metrics import OUTCOMES, classify_outcomes
 from mosab.sim.sources import ProceduralSource
 from mosab.sim.world import WorldConfig
 from mosab.task.config import TaskConfig
@@ -21,9 +22,9 @@ SMALL = ObsConfig(coarse_px=32, fine_px=24)
 PAIRED = ["episode", "scene", "k", "ref_optimal", "ref_greedy"]
 
 
-def make_task(num_envs: int, max_steps: int = 1000) -> SearchTask:
-    return SearchTask(ProceduralSource("test", num_scenes=2), TaskConfig(max_steps=max_steps),
-                      WorldConfig(num_envs=num_envs), SMALL, seed=0)
+def make_task(num_envs: int, max_steps: int = 1000, max_collisions: int = 600) -> SearchTask:
+    return SearchTask(ProceduralSource("test", num_scenes=2), TaskConfig(max_steps=max_steps,
+                      max_collisions=max_collisions), WorldConfig(num_envs=num_envs), SMALL, seed=0)
 
 
 @pytest.fixture(scope="module")
@@ -57,6 +58,65 @@ def test_rows_agree_with_the_task_and_with_each_other(runs):
     np.testing.assert_allclose(won["ppl"], won["spl"])  # everything found at the end: PPL = SPL
     assert (first["path_last_find"] <= first["path_length"] + 1e-9).all()
     assert set(first["end"]) <= {"success", "steps", "collisions"}
+
+
+def test_outcomes_of_hand_made_episodes():
+    # success, collision limit, truncated flags, displacement over the window -> outcome
+    cases = [(True, False, False, 0.0, "success"),  # found everything, never moved much
+             (True, True, False, 5.0, "success"),  # the last find and the collision limit in one step
+             (False, True, False, 0.0, "collision_limit"),  # pressed into a wall until the limit
+             (False, False, True, 0.0, "stuck"),
+             (False, False, True, 0.2999, "stuck"),
+             (False, False, True, 0.3, "timeout_moving"),  # the threshold itself is not below it
+             (False, False, True, 2.5, "timeout_moving")]
+    success, coll, trunc, disp, want = zip(*cases)
+    got = classify_outcomes(success, coll, trunc, disp, stuck_m=0.3)
+    assert list(got) == list(want) and set(got) == set(OUTCOMES)
+    assert list(classify_outcomes([False], [False], [True], [0.3], stuck_m=0.31)) == ["stuck"]
+    with pytest.raises(ValueError, match="has not ended"):
+        classify_outcomes([False], [False], [False], [0.0], stuck_m=0.3)
+
+
+class _Constant:
+    """Always the same action; records every env's position before each step."""
+
+    needs_observation = False
+
+    def __init__(self, action):
+        self.action, self.xy = np.asarray(action, float), []
+
+    def reset(self, task, env_ids):
+        pass
+
+    def act(self, task, obs=None):
+        self.xy.append(task.world.pose[:, :2].copy())
+        return np.tile(self.action, (task.num_envs, 1)), None
+
+
+@pytest.mark.parametrize("max_steps", [150, 60])  # longer and shorter than the 100-step window
+def test_window_displacement_is_the_last_10_s_of_the_path(max_steps):
+    task = make_task(1, max_steps=max_steps)
+    episodes = episode_set(task.world.scenes, task.task_cfg, 1, seed=1000)[:1]
+    agent = _Constant([0.6, 0.3])  # a wide arc: it moves, and it may reach walls
+    row = run_episodes(agent, task, episodes, stuck_window_s=10.0, stuck_m=0.3).iloc[0]
+    path = np.array([*(xy[0] for xy in agent.xy[: int(row.steps)]), task.world.pose[0, :2]])  # after steps 0..T
+    start = max(0, int(row.steps) - 100)
+    assert row.window_disp_m == pytest.approx(np.hypot(*(path[-1] - path[start])), abs=1e-4)
+    expected = classify_outcomes([row.success == 1], [False], [row.end == "steps"], [row.window_disp_m], 0.3)[0]
+    assert row.outcome == expected
+
+
+def test_spinning_in_place_is_stuck_and_the_collision_limit_is_its_own_outcome():
+    task = make_task(4, max_steps=150)
+    episodes = episode_set(task.world.scenes, task.task_cfg, 2, seed=1000)
+    spin = run_episodes(_Constant([0.0, 1.0]), task, episodes)
+    assert set(spin.outcome) <= {"stuck", "success"} and (spin.outcome == "stuck").sum() >= 3
+    assert (spin.loc[spin.outcome == "stuck", "window_disp_m"] < 1e-9).all()
+    task = make_task(4, max_steps=600, max_collisions=0)  # the first collision step ends the episode
+    ahead = run_episodes(_Constant([1.0, 0.0]), task, episodes)
+    assert (ahead.outcome == "collision_limit").sum() >= 3
+    assert ((ahead.outcome == "collision_limit") == (ahead.end == "collisions")).all()
+    assert (ahead.loc[ahead.outcome == "collision_limit", "collisions"] == 1).all()
 
 
 def test_idle_slots_are_ignored_and_the_curriculum_is_restored():
@@ -93,6 +153,29 @@ def test_mosab_eval_writes_episodes_summary_figures_and_ends_with_the_json(tmp_p
     assert saved["success_avg"] == summary["success_avg"] and set(saved["per_scene"]) == set(df["scene"])
     pngs = sorted(p.name for p in (run_dir / "figures").glob("*.png"))
     assert pngs == ["episode-0000.png", "episode-0005.png"]
+    # every episode has one outcome, consistent with how it ended; the fractions add up
+    assert set(df["outcome"]) <= set(OUTCOMES) and df["outcome"].notna().all()
+    assert ((df["outcome"] == "success") == (df["end"] == "success")).all()
+    assert ((df["outcome"] == "collision_limit") == (df["end"] == "collisions")).all()
+    frac = saved["outcome_frac"]
+    assert set(frac) == set(OUTCOMES) and sum(frac.values()) == pytest.approx(1, abs=1e-3)
+    for o in OUTCOMES:
+        assert frac[o] == pytest.approx((df["outcome"] == o).mean(), abs=1e-4)
+    for k, part in saved["outcome_frac_by_k"].items():
+        sub = df[df["k"] == int(k)]
+        assert (part is None) == sub.empty
+        if part is not None:
+            assert sum(part.values()) == pytest.approx(1, abs=1e-3)
+            assert part["success"] == pytest.approx(sub["success"].mean(), abs=1e-4)
+    assert "outcomes (percent): success" in res.stdout
+
+
+@pytest.mark.parametrize("override", ["eval.stuck_m=0", "eval.stuck_window_s=-1", "eval.stuck_m=far"])
+def test_stuck_settings_must_be_positive_numbers(tmp_path, override):
+    res = run_mosab("eval", "agent=random", "scenes.num_scenes=1", "eval.episodes_per_scene=1", override,
+                    f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    key = override.split("=")[0]
+    assert res.returncode == 2 and f"{key} must be a number > 0" in res.stderr and "Traceback" not in res.stderr
 
 
 def test_mosab_eval_needs_exactly_one_agent(tmp_path):

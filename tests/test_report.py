@@ -11,7 +11,10 @@ import pandas as pd
 import pytest
 
 from conftest import run_mosab
+from mosab.eval.metrics import OUTCOMES
+from mosab.report.build import build
 from mosab.report.stats import paired_difference, seed_ci
+from mosab.report.tables import OUTCOME_TITLES
 
 ARMS = ("ours", "map_only", "sgolam")
 
@@ -38,7 +41,8 @@ def test_multirun_writes_the_report_with_every_arm_and_k(sweep):
             assert sorted(got.k) == sorted([*map(str, ks), "avg"])
             assert (got.seeds == 2).all()
     for label in ("| Ours |", "| Map-only |", "| SGoLAM |", "## Seen apartments", "## Unseen apartments",
-                  "Paired comparison", "`head=none` (was waypoint_bins)", "| Method | 1-obj |"):
+                  "Paired comparison", "`head=none` (was waypoint_bins)", "| Method | 1-obj |",
+                  "**Why episodes fail** on unseen apartments", "| Method | Success | Timed out while moving |"):
         assert label in md, label
 
 
@@ -95,6 +99,24 @@ def test_a_folder_without_runs_is_a_clear_error(tmp_path):
     assert "no runs with results" in res.stderr and "Traceback" not in res.stderr
 
 
+def test_a_failed_sweep_job_does_not_stop_its_sibling(tmp_path):
+    """Two parallel jobs of the cheapest arm; eval.k=9 composes but fails when the evaluation starts."""
+    res = run_mosab("-m", "hydra/launcher=parallel", "preset=smoke", "+ablation=random", "eval.k=9,1",
+                    "train.threads=1", f"hydra.sweep.dir={tmp_path}/sweep", "report.name=partial", cwd=tmp_path,
+                    timeout=600)
+    assert res.returncode == 2, res.stderr[-3000:]  # the failed job's exit code, once everything is done
+    bad, good = tmp_path / "sweep" / "0", tmp_path / "sweep" / "1"
+    failed = json.loads((bad / "failed.json").read_text())
+    assert failed["exit_code"] == 2 and failed["error"].startswith("eval.k must be in 1..6")
+    assert not (good / "failed.json").exists()
+    assert all((good / "eval" / b / n).is_file() for b in ("seen", "unseen") for n in ("episodes.csv", "summary.json"))
+    md = (tmp_path / "reports" / "partial" / "report.md").read_text()
+    assert "1 run, 1 arm (Random: 1 seed). 1 run failed (below)." in md
+    assert "## Failed runs" in md and "| Random | 0 | 2 | eval.k must be in 1..6" in md and "`0` |" in md
+    summary = pd.read_csv(tmp_path / "reports" / "partial" / "summary.csv")
+    assert set(summary.seeds) == {1}  # the tables hold the job that succeeded only
+
+
 def test_seed_ci():
     assert np.isnan(seed_ci([0.5])[1]) and seed_ci([0.5])[0] == 0.5
     mean, lo, hi = seed_ci([0.2, 0.4, 0.6, 0.8])
@@ -114,3 +136,49 @@ def test_paired_difference():
     assert diff > 0 and lo > 0
     with pytest.raises(ValueError):
         paired_difference(np.ones((1, 3)), np.ones((1, 4)))
+
+
+def _run_folder(path, arm: str, seed: int, outcomes: list[str] | None):
+    """A hand-made study arm's folder: run.json, .hydra/config.yaml and both eval
+    blocks' episodes.csv, with an ``outcome`` column unless ``outcomes`` is None
+    (a folder written before outcomes were recorded)."""
+    (path / ".hydra").mkdir(parents=True)
+    (path / "run.json").write_text(json.dumps({"command": "train", "start_time": f"2024-01-0{seed + 1}"}))
+    (path / ".hydra" / "config.yaml").write_text(f"arm: {arm}\nseed: {seed}\nscenes: {{source: procedural}}\n")
+    n = len(outcomes) if outcomes else 4
+    for block in ("seen", "unseen"):
+        df = pd.DataFrame({"episode": range(n), "scene": "procedural-test-0000", "k": [1, 2] * (n // 2),
+                           "success": [float(o == "success") for o in outcomes] if outcomes else 0.5,
+                           "spl": 0.4, "num_found": 1, "steps": 100})
+        if outcomes:
+            df["outcome"] = outcomes
+        (path / "eval" / block).mkdir(parents=True)
+        df.to_csv(path / "eval" / block / "episodes.csv", index=False)
+
+
+def test_outcome_titles_cover_every_outcome():
+    assert list(OUTCOME_TITLES) == list(OUTCOMES)
+
+
+def test_why_episodes_fail_table_is_the_mean_over_seeds_and_old_folders_show_a_dash(tmp_path):
+    _run_folder(tmp_path / "runs" / "a", "ours", 0, ["success", "success", "stuck", "timeout_moving"])
+    _run_folder(tmp_path / "runs" / "b", "ours", 1, ["success", "collision_limit", "stuck", "stuck"])
+    _run_folder(tmp_path / "runs" / "c", "sgolam", 0, None)  # evaluated before the outcome column existed
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    head = "| Method | Success | Timed out while moving | Stuck | Collision limit | seeds |"
+    assert md.count("**Why episodes fail**") == 2 and md.count(head) == 2
+    # seed 0: 50 / 25 / 25 / 0 %, seed 1: 25 / 0 / 50 / 25 %
+    assert md.count("| Ours | 37.5 | 12.5 | 37.5 | 12.5 | 2 |") == 2
+    assert md.count("| SGoLAM | – | – | – | – | – |") == 2 and "before outcomes were recorded" in md
+    table = pd.read_csv(tmp_path / "out" / "outcomes.csv")
+    ours = table[(table.arm == "ours") & (table.block == "unseen")].set_index("outcome")["mean"]
+    assert ours.sum() == pytest.approx(1) and ours["stuck"] == pytest.approx(0.375)
+    assert set(table.arm) == {"ours"}
+
+
+def test_a_report_of_old_folders_without_outcomes_still_builds(tmp_path):
+    for seed in (0, 1):
+        _run_folder(tmp_path / "runs" / str(seed), "ours", seed, None)
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    assert "**Success (%)** on unseen apartments" in md and "| Ours | **50.0**" in md
+    assert "Why episodes fail" not in md and "Timed out while moving" not in md

@@ -225,3 +225,34 @@ def test_the_task_runs_on_igibson_floor_plans():
     obs = task.observe()
     assert obs["coarse_map"].any() and task.map.explored_m2(task.world, 0) > 1.0
     assert (task.ref_optimal > 3.0).all()  # every target >= 3 m geodesic from the start
+
+
+def test_in_open_space_the_label_is_the_targets_bearing_in_the_crop():
+    """The target drawn in the heading-up coarse crop lies at the label's angle (to
+    within the crop's pixel quantisation) and, away from bin edges, in its bin."""
+    from mosab.mapping.palette import Palette
+
+    scene, obs, pal = room(300, 300), ObsConfig(coarse_px=64, coarse_m=14.784, fine_px=48, fine_m=3.168), Palette()
+    rng, robot, checked = np.random.default_rng(0), np.array([5.0, 5.0]), 0
+    for _ in range(30):
+        yaw, rel, dist, cat = rng.uniform(-np.pi, np.pi), rng.uniform(-np.pi, np.pi), rng.uniform(1.5, 3.5), 2
+        target = robot + dist * np.array([np.cos(yaw + rel), np.sin(yaw + rel)])
+        t = SearchTask([scene], TaskConfig(min_start_dist_m=0.0), WorldConfig(num_envs=1), obs, seed=0)
+        t.reset(np.array([0]), [Episode(0, (*robot, yaw + rel), (cat,), (tuple(target),))])
+        t.step(np.zeros((1, 2)))  # facing the target: it is mapped
+        t.world.reset_poses(np.array([0]), np.array([[*robot, yaw]]))  # then turn away by rel
+        t.dist[:] = t.world.goal_distances()
+        t._update_labels()
+        o = t.observe()
+        rows, cols = np.nonzero((o["coarse_map"][0].transpose(1, 2, 0) == pal.targets[cat]).all(-1))
+        ahead, left = 32 - rows.mean() - 0.5, 32 - cols.mean() - 0.5  # heading up, true top view
+        pixel_angle = np.arctan2(left, ahead)
+        tol = np.arctan2(0.75, np.hypot(ahead, left))  # the disc's centroid is within ~0.75 px
+        err = abs(np.angle(np.exp(1j * (pixel_angle - o["waypoint_angle"][0]))))
+        assert err <= tol, (np.degrees(pixel_angle), np.degrees(o["waypoint_angle"][0]))
+        edge = abs(np.angle(np.exp(1j * 12 * (pixel_angle - np.pi / 12)))) / 12  # distance to a bin edge
+        if edge > tol:
+            width = 2 * np.pi / 12
+            assert o["waypoint_bin"][0] == int(np.floor(np.mod(pixel_angle + width / 2, 2 * np.pi) / width)) % 12
+            checked += 1
+    assert checked >= 20

@@ -47,13 +47,42 @@ def test_every_component_trains_a_few_hundred_steps(tmp_path, overrides):
 def test_prediction_accuracy_is_logged_split_by_whether_the_target_is_mapped(tmp_path):
     import pandas as pd
 
-    trainer(tmp_path, "train.eval_every=0", "train.total_steps=1024").train()
+    trainer(tmp_path, "train.eval_every=0", "train.total_steps=2048").train()
     m = pd.read_csv(tmp_path / "metrics.csv")
     assert {"pred_acc", "pred_acc_seen", "pred_acc_unseen", "target_seen_frac"} <= set(m.columns)
     f = m["target_seen_frac"]
     mix = f * m["pred_acc_seen"].fillna(0) + (1 - f) * m["pred_acc_unseen"].fillna(0)
     assert np.allclose(mix, m["pred_acc"], atol=2e-4)  # the two parts make up the whole
     assert ((f > 0) == m["pred_acc_seen"].notna()).all() and (f > 0).any() and (f < 1).all()
+
+
+def test_prediction_accuracy_is_logged_split_by_episode_kind_and_target_seen(tmp_path):
+    import pandas as pd
+
+    tr = trainer(tmp_path, "train.eval_every=0")
+    tr.train()
+    m = pd.read_csv(tmp_path / "metrics.csv")
+    parts = m[["pred_acc_gt_seen", "pred_acc_gt_unseen", "pred_acc_pred_seen", "pred_acc_pred_unseen"]]
+    assert len(m) >= 2 and parts.notna().any(axis=1).all()  # every sample is in one part (NaN: no samples)
+    assert ((parts >= 0) & (parts <= 1) | parts.isna()).all().all()
+    # the overall top-1 is a weighted mean of the four parts
+    assert ((parts.min(1) <= m["pred_acc"] + 1e-4) & (m["pred_acc"] <= parts.max(1) + 1e-4)).all()
+    # on a batch with known labels, each part is the mean over exactly its samples
+    batch = tr.collect()
+    shape = batch.batch_size
+    assert batch["pred_correct"].shape == batch["target_seen"].shape == batch["pred_episode"].shape == shape
+    g = torch.Generator().manual_seed(0)
+    correct = torch.rand(shape, generator=g) < 0.4
+    seen = torch.rand(shape, generator=g) < 0.5
+    pred = torch.rand(shape, generator=g) < 0.5
+    pred &= seen  # no prediction-episode sample without its target on the map: that part is NaN
+    batch["pred_correct"], batch["target_seen"], batch["pred_episode"] = correct.float(), seen, pred
+    row = tr._log(batch, {}, 1.0, 1.0)
+    assert row["pred_acc_gt_seen"] == pytest.approx(correct[~pred & seen].float().mean().item(), abs=1e-4)
+    assert row["pred_acc_gt_unseen"] == pytest.approx(correct[~pred & ~seen].float().mean().item(), abs=1e-4)
+    assert row["pred_acc_pred_seen"] == pytest.approx(correct[pred & seen].float().mean().item(), abs=1e-4)
+    assert np.isnan(row["pred_acc_pred_unseen"])
+    assert row["pred_acc_gt_seen"] != row["pred_acc_pred_seen"]  # the split is by kind, not only by seen
 
 
 def test_all_registered_components_are_covered():
@@ -128,6 +157,24 @@ def test_gradient_stopping(tmp_path):
     assert all(g > 0 for g in flow)
     probe = _encoder_grad(trainer(tmp_path, "grad_stop=always", "train.bf16=false"), pred)
     assert all(g == 0 for g in probe)
+
+
+def _critic_encoder_grad(tr: Trainer) -> tuple[float, float]:
+    """Gradient norms of the value alone w.r.t. the encoder and w.r.t. the critic."""
+    obs = tr.task.observe()
+    td = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in obs.items()}
+    tr.optim.zero_grad(set_to_none=True)
+    feat = tr.model.encoder.module(td["coarse_map"], td["fine_map"])
+    tr.model.critic.module(feat, td["state"]).sum().backward()
+    norm = lambda mod: float(sum(p.grad.abs().sum() for p in mod.parameters() if p.grad is not None))
+    return norm(tr.model.encoder), norm(tr.model.critic)
+
+
+def test_a_detached_critic_leaves_the_encoder_to_the_actor_and_the_head(tmp_path):
+    enc, critic = _critic_encoder_grad(trainer(tmp_path, "+ablation=critic_detached", "train.bf16=false"))
+    assert enc == 0.0 and critic > 0.0
+    enc, critic = _critic_encoder_grad(trainer(tmp_path, "train.bf16=false"))
+    assert enc > 0.0 and critic > 0.0
 
 
 def _head_reads(tr, slot: str) -> bool:

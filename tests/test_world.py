@@ -93,7 +93,10 @@ def test_goal_distances_and_waypoint_bins_in_an_l_corridor():
     trav[25, 20:136] = True
     trav[25:141, 135] = True
     classes = np.where(trav, SemanticClass.FREE, SemanticClass.WALL).astype(np.uint8)
-    world = World([Scene("L", classes, trav, CELL)], WorldConfig(num_envs=1), seed=0)
+    from mosab.sim.world import GeodesicConfig
+
+    world = World([Scene("L", classes, trav, CELL)], WorldConfig(num_envs=1, geodesic=GeodesicConfig(label="grid")),
+                  seed=0)
     centre = lambda r, c: [(c + 0.5) * CELL, (r + 0.5) * CELL]
     world.reset_poses([0], np.array([[*centre(25, 20), 0.0]]))
     world.set_goals(0, np.array([centre(140, 135)]))
@@ -101,7 +104,13 @@ def test_goal_distances_and_waypoint_bins_in_an_l_corridor():
     assert world.goal_distances()[0, 0] == pytest.approx((230 - 2 + np.sqrt(2)) * CELL, abs=1e-4)
     xy, angle, bins = world.waypoint(np.array([0]))
     assert bins[0] == 0 and angle[0] == pytest.approx(0.0, abs=1e-9)  # straight ahead
-    assert xy[0, 0] - world.pose[0, 0] == pytest.approx(0.5, abs=CELL)  # 0.5 m lookahead
+    assert xy[0, 0] - world.pose[0, 0] == pytest.approx(0.5, abs=CELL)  # grid: 0.5 m lookahead
+    sight = World([Scene("L", classes, trav, CELL)], WorldConfig(num_envs=1), seed=0)
+    sight.reset_poses([0], world.pose.copy())
+    sight.set_goals(0, np.array([centre(140, 135)]))
+    xy, angle, _ = sight.waypoint(np.array([0]))
+    assert angle[0] == pytest.approx(0.0, abs=1e-9)  # sight: the corner, 115 cells ahead (within a stride)
+    assert xy[0, 0] - sight.pose[0, 0] == pytest.approx(115 * CELL, abs=4 * CELL)
     world.reset_poses([0], np.array([[*centre(60, 135), 0.0]]))  # vertical leg, facing +x
     _, angle, bins = world.waypoint(np.array([0]))
     assert bins[0] == 3 and angle[0] == pytest.approx(np.pi / 2, abs=1e-9)  # to the left
@@ -164,3 +173,78 @@ def test_large_batches_split_over_threads_give_the_same_steps_as_small_ones(monk
     serial = rollout()
     for a, b in zip(split, serial):
         np.testing.assert_array_equal(a, b)
+
+
+def _rotated_labels(label: str, rotations: int = 12, placements: int = 40, seed: int = 0) -> np.ndarray:
+    """Angle errors (deg) between the label in a room with a doorway and the label in
+    the same room rotated by an arbitrary angle (robot and target rotated along)."""
+    import cv2
+
+    from mosab.sim.world import GeodesicConfig
+
+    S, rng = 260, np.random.default_rng(seed)
+    base = np.full((S, S), SemanticClass.WALL, np.uint8)
+    base[40:S - 40, 40:S - 40] = SemanticClass.FREE
+    base[40:S - 40, 120:124] = SemanticClass.WALL  # a wall across the room ...
+    base[70:100, 120:124] = SemanticClass.FREE  # ... with a 1 m door
+
+    def labels(classes, xy, yaw, target):
+        world = World([Scene("r", classes, traversable_from_classes(classes, CELL, 0.18), CELL)],
+                      WorldConfig(num_envs=len(yaw), geodesic=GeodesicConfig(label=label)), seed=0)
+        world.load_scenes(np.arange(len(yaw)), np.zeros(len(yaw), np.int64))
+        world.reset_poses(np.arange(len(yaw)), np.concatenate([xy, yaw[:, None]], 1))
+        for i in range(len(yaw)):
+            world.set_goals(i, target[i:i + 1])
+        return world.waypoint(np.zeros(len(yaw), np.int64))[1]
+
+    errors = []
+    for deg in rng.uniform(0, 360, rotations):
+        M = cv2.getRotationMatrix2D((S / 2, S / 2), deg, 1.0)  # image rotation: -deg in (col, row) axes
+        turned = cv2.warpAffine(base, M, (S, S), flags=cv2.INTER_NEAREST, borderValue=int(SemanticClass.WALL))
+        # placements 0.12 m clear of the robot's free space in both rasters (edges differ by a cell)
+        clear = [traversable_from_classes(c, CELL, 0.30) for c in (base, turned)]
+        pts = []
+        while len(pts) < placements:
+            p, q = rng.uniform(0, S, (2, 2))
+            P, Q = (M @ np.array([*p, 1.0]), M @ np.array([*q, 1.0]))
+            inside = all(0 <= v.min() and v.max() < S for v in (P, Q))
+            if inside and all(g[int(a[1]), int(a[0])] for g, pair in zip(clear, ((p, q), (P, Q))) for a in pair) \
+                    and np.hypot(*(p - q)) > 30:
+                pts.append((p, q, P, Q))
+        p, q, P, Q = (np.array([t[i] for t in pts]) * CELL for i in range(4))
+        yaw = rng.uniform(-np.pi, np.pi, placements)
+        a0 = labels(base, p, yaw, q)
+        a1 = labels(turned, P, yaw - np.radians(deg), Q)
+        errors.append(np.degrees(np.abs(np.angle(np.exp(1j * (a0 - a1))))))
+    return np.concatenate(errors)
+
+
+def test_the_sight_label_rotates_with_the_scene():
+    """Rotate a room by arbitrary angles: the default label turns with it, within half
+    a 30-degree bin (a grid-quantised door jamb may shift a corner by a cell), while
+    the grid walk's label does not."""
+    sight = _rotated_labels("sight")
+    assert np.mean(sight <= 15.0) >= 0.98 and np.median(sight) < 1.0, np.sort(sight)[-10:]
+    grid = _rotated_labels("grid")
+    assert np.mean(grid > 15.0) > 0.3  # the instrument can tell the two apart
+
+
+def test_the_sight_label_points_straight_at_a_target_in_open_space():
+    """Empty room, 72 robot headings, target 2.5 m away at a fixed bearing: one bin."""
+    from mosab.sim.world import GeodesicConfig
+
+    scene, n = room(300, 300), 72
+    for label, spread in (("sight", 1e-6), ("grid", 25.0)):
+        world = World([scene], WorldConfig(num_envs=n, geodesic=GeodesicConfig(label=label)), seed=0)
+        world.load_scenes(np.arange(n), np.zeros(n, np.int64))
+        yaw = np.linspace(-np.pi, np.pi, n, endpoint=False)
+        robot = np.tile([5.0, 5.0], (n, 1))
+        world.reset_poses(np.arange(n), np.concatenate([robot, yaw[:, None]], 1))
+        for i in range(n):
+            world.set_goals(i, robot[i:i + 1] + 2.5 * np.array([[np.cos(yaw[i] + 0.7), np.sin(yaw[i] + 0.7)]]))
+        _, angle, bins = world.waypoint(np.zeros(n, np.int64))
+        if label == "sight":
+            np.testing.assert_allclose(angle, 0.7, atol=spread)
+            assert set(bins.tolist()) == {1}
+        else:
+            assert np.degrees(np.ptp(angle)) > spread  # the grid walk's label depends on the world frame

@@ -12,6 +12,10 @@ temperature: 1.0         # learned agents: softmax temperature of the waypoint p
 figures: 0               # N: final-map PNGs of N episodes spread over the set -> <run>/figures/
 video: false             # with figures: also an mp4 of each of those episodes
 num_scenes: null         # the first N scenes of the split (null: all of them)
+# episodes.csv `outcome`: a step-limit end is `stuck` (not `timeout_moving`) when
+# the robot got less than stuck_m (straight line) over the episode's last stuck_window_s
+stuck_window_s: 10.0     # seconds (100 steps at 10 Hz); > 0
+stuck_m: 0.3             # metres; > 0
 # A study arm (`mosab train`, and `mosab train agent=<name>` for a baseline arm)
 # evaluates its best checkpoint after training on each split below; the report
 # has one block per split.  `task` overrides the training task for these

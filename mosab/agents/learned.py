@@ -9,8 +9,9 @@ from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from mosab.agents import checkpoint_io
 from mosab.agents.actions import POLICY_ACTION
-from mosab.agents.policy import SearchModel, build_model
+from mosab.agents.policy import SearchModel
 
 #: config keys that shape the network: a checkpoint must agree on them
 ARCH_KEYS = ("model", "obs.coarse_px", "obs.fine_px", "task.num_categories", "task.history", "world.geodesic.num_bins")
@@ -77,10 +78,8 @@ def inflate_obstacles(crops: np.ndarray, palette, radius_px: float) -> np.ndarra
 def load_agent(cfg, task) -> LearnedAgent:
     """The agent of ``cfg.checkpoint`` (a run folder or a file), built with the
     checkpoint's own model config; the evaluation's obs/task must match it."""
-    from mosab.train import checkpoint
-
-    st = checkpoint.load(checkpoint.resolve(cfg.checkpoint))
-    ck_cfg = OmegaConf.create(st["config"])
+    st = checkpoint_io.load(checkpoint_io.resolve(cfg.checkpoint))
+    ck_cfg = checkpoint_io.config(st)
     diff = [k for k in ARCH_KEYS if OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)
             and not (k == "model" and cfg.get("model") is None)]
     diff = [k for k in diff if k != "model"]  # the model comes from the checkpoint itself
@@ -89,12 +88,7 @@ def load_agent(cfg, task) -> LearnedAgent:
 
         raise ConfigError("checkpoint and evaluation config differ in: " + ", ".join(
             f"{k} ({OmegaConf.select(ck_cfg, k)} vs {OmegaConf.select(cfg, k)})" for k in diff))
-    tc = task.task_cfg
-    model = build_model(ck_cfg, task.observe(), task.num_bins, tc.history, tc.num_categories)
-    modules = model.modules()
-    checkpoint.check_model(modules, st)
-    modules.load_state_dict(st["model"])
-    modules.eval()
+    model = checkpoint_io.load_model(st, task)
     ev = cfg.eval
     return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
                         temperature=float(ev.get("temperature", 1.0)) * float(ck_cfg.model.head.temperature),

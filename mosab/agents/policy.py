@@ -91,7 +91,8 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     body = lambda: FusionBody(map_encoder.out_dim, state_dim, direction, m.hidden, m.fusion, m.map_proj)
     action = get("action", m.action.name)(**{k: v for k, v in m.action.items() if k != "name"})
     actor = action.actor(TensorDictModule(body(), ["map_feat", "state"], ["actor_hidden"]), m.hidden)
-    critic = ValueOperator(_Critic(body(), m.hidden), in_keys=["map_feat", "state"])
+    critic = ValueOperator(_Critic(body(), m.hidden, bool(m.get("critic_map_grad", True))),
+                           in_keys=["map_feat", "state"])
     _init(actor, critic)
     encoder = TensorDictModule(map_encoder, ["coarse_map", "fine_map"], ["map_feat"])
     return SearchModel(encoder, actor, critic, head, action, head_index, num_bins)
@@ -109,12 +110,16 @@ def _head_slots(head_cfg) -> tuple[str, ...]:
 
 
 class _Critic(nn.Module):
-    def __init__(self, body: FusionBody, hidden: int):
+    """The value head.  With ``map_grad=False`` it reads the map features detached, so
+    the value loss does not shape the shared encoder (at init its gradient there was
+    30-65x the prediction loss's); the encoder then learns from the actor and the head."""
+
+    def __init__(self, body: FusionBody, hidden: int, map_grad: bool = True):
         super().__init__()
-        self.body, self.value = body, nn.Linear(hidden, 1)
+        self.body, self.value, self.map_grad = body, nn.Linear(hidden, 1), map_grad
 
     def forward(self, map_feat, state):
-        return self.value(self.body(map_feat, state))
+        return self.value(self.body(map_feat if self.map_grad else map_feat.detach(), state))
 
 
 def _encoder(cfg, size_px: int, out_dim: int) -> nn.Module | None:

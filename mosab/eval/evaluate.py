@@ -32,17 +32,22 @@ import pandas as pd
 from mosab import io
 from mosab.errors import ConfigError
 from mosab.eval import figures as fig
-from mosab.eval.metrics import episode_metrics, format_scenes, format_table, summarize
+from mosab.eval.metrics import OUTCOMES, classify_outcomes, episode_metrics, format_scenes, format_table, summarize
 from mosab.task.episodes import Episode
+
+#: defaults of ``eval.stuck_window_s`` / ``eval.stuck_m`` (conf/eval/default.yaml), also for older run configs
+STUCK_WINDOW_S, STUCK_M = 10.0, 0.3
 
 
 class _Run:
     """One evaluation in progress: which episode each env slot runs, its leg
     distances come from the task (for PPL's L*(F)); when each target was found, the path length at
-    the last find, and the rows of the episodes that ended."""
+    the last find, the positions of the last ``stuck_window_s`` (a ring per env, for the outcome)
+    and the rows of the episodes that ended."""
 
     def __init__(self, agent, task, episodes: Sequence[Episode], figure_set: set, video: bool,
-                 out_dir: Path | None, split: str):
+                 out_dir: Path | None, split: str, stuck_window_s: float = STUCK_WINDOW_S,
+                 stuck_m: float = STUCK_M):
         n, g = task.num_envs, task.world.config.max_goals
         self.agent, self.task, self.episodes, self.split = agent, task, episodes, split
         self.figure_set, self.video, self.out_dir = figure_set, video, out_dir
@@ -53,6 +58,10 @@ class _Run:
         self.t0 = np.zeros(n)
         self.videos: dict[int, fig.EpisodeVideo] = {}
         self.rows: list[dict] = []
+        # positions after steps t-W..t in slots t % (W+1): the oldest is the one W steps back
+        self.window = max(1, round(stuck_window_s * task.world.config.robot.control_hz))
+        self.xy = np.zeros((n, self.window + 1, 2))
+        self.stuck_m = stuck_m
 
     def deal(self, env_ids: np.ndarray) -> None:
         """Start the next pending episodes in these slots (idle when none is left)."""
@@ -63,6 +72,7 @@ class _Run:
             return
         ids = np.array([s[0] for s in starts])
         task.reset(ids, [s[2] for s in starts])
+        self.xy[ids] = task.world.pose[ids, None, :2]  # an episode shorter than the window counts from its start
         for e, i, ep in starts:
             self.episode[e] = i
             self.found_step[e] = -1
@@ -81,6 +91,7 @@ class _Run:
         actions[self.episode < 0] = 0.0
         wanted_before = task.wanted.copy()
         _, terminated, truncated, found_now = task.step(actions, prediction)
+        self.xy[np.arange(task.num_envs), task.steps % (self.window + 1)] = task.world.pose[:, :2]
         hit = found_now > 0
         self.path_last_find[hit] = task.world.path_length[hit]
         env_hit, goal_hit = np.nonzero(wanted_before & ~task.wanted)
@@ -89,10 +100,15 @@ class _Run:
             v.add(task, e)
         done = np.flatnonzero((self.episode >= 0) & (terminated | truncated))
         for e in done:
-            self.finish(int(e), bool(terminated[e]))
+            self.finish(int(e), bool(terminated[e]), bool(truncated[e]))
         return done
 
-    def finish(self, e: int, terminated: bool) -> None:
+    def displacement(self, e: int) -> float:
+        """How far slot e's robot got over the last window (straight line, metres)."""
+        t, slots = int(self.task.steps[e]), self.window + 1
+        return float(np.hypot(*(self.xy[e, t % slots] - self.xy[e, (t + 1) % slots])))
+
+    def finish(self, e: int, terminated: bool, truncated: bool) -> None:
         """Record the row of slot e's episode (and its figure) before the slot is reused."""
         task, w = self.task, self.task.world
         i = int(self.episode[e])
@@ -102,10 +118,14 @@ class _Run:
         found_step = self.found_step[e, : ep.k]
         m = episode_metrics(d0, D, found_step >= 0, float(w.path_length[e]), float(self.path_last_find[e]))
         end = "success" if m["success"] else ("collisions" if terminated else "steps")
+        disp = self.displacement(e)
+        collision_limit = terminated and int(w.collision_count[e]) > task.task_cfg.max_collisions
+        outcome = classify_outcomes([m["success"] == 1], [collision_limit], [truncated], [disp], self.stuck_m)[0]
         self.rows.append({"episode": i, "scene": scene, "split": self.split, "k": ep.k, **m,
                           "steps": int(task.steps[e]), "collisions": int(w.collision_count[e]),
                           "path_length": float(w.path_length[e]), "path_last_find": float(self.path_last_find[e]),
-                          "end": end, "time_s": time.perf_counter() - self.t0[e]})
+                          "end": end, "outcome": outcome, "window_disp_m": round(disp, 4),
+                          "time_s": time.perf_counter() - self.t0[e]})
         if i in self.figure_set:
             title = f"{scene} ep {i}: {m['num_found']}/{ep.k} found, SPL {m['spl']:.2f}, {int(task.steps[e])} steps"
             io.write_png(self.out_dir / "figures" / f"episode-{i:04d}.png",
@@ -116,7 +136,8 @@ class _Run:
 
 def run_episodes(agent, task, episodes: Sequence[Episode], *, action_scale: float = 1.0,
                  figure_episodes: Sequence[int] = (), out_dir: Path | None = None, video: bool = False,
-                 split: str = "", progress: str = "false", label: str = "") -> pd.DataFrame:
+                 split: str = "", progress: str = "false", label: str = "", stuck_window_s: float = STUCK_WINDOW_S,
+                 stuck_m: float = STUCK_M) -> pd.DataFrame:
     """Run ``agent`` on every episode of ``episodes`` and return one row per
     episode (in list order).
 
@@ -128,13 +149,16 @@ def run_episodes(agent, task, episodes: Sequence[Episode], *, action_scale: floa
     ``episode_mode`` says; it is restored afterwards), never the ground truth.
     ``action_scale`` multiplies every action (a deployment knob).
     ``figure_episodes``: indices whose final map (and with ``video`` an mp4)
-    go to ``out_dir/figures``.  ``progress``: auto | true | false (a bar on stderr)."""
-    from mosab.train.logger import Progress
+    go to ``out_dir/figures``.  ``progress``: auto | true | false (a bar on stderr).
+    ``outcome`` (:func:`mosab.eval.metrics.classify_outcomes`): a step-limit end
+    is ``stuck`` when the robot moved less than ``stuck_m`` over the last
+    ``stuck_window_s`` seconds (``window_disp_m``)."""
+    from mosab.progress import Progress
 
     if not episodes:
         return pd.DataFrame()
     figure_set = {int(i) for i in figure_episodes} if out_dir is not None else set()
-    run = _Run(agent, task, episodes, figure_set, video, out_dir, split)
+    run = _Run(agent, task, episodes, figure_set, video, out_dir, split, stuck_window_s, stuck_m)
     mode, task.episode_mode = task.episode_mode, lambda count: np.ones(count, bool)
     task.pred_episode[:] = True
     bar = Progress(len(episodes), progress, label=label, unit="episodes/s")
@@ -165,6 +189,11 @@ def _eval_options(ev, num_categories: int) -> dict:
                           f"got {opts['k']}")
     if opts["figures"] < 0 or (opts["num_envs"] is not None and opts["num_envs"] < 1):
         raise ConfigError("eval.figures must be >= 0 and eval.num_envs >= 1")
+    for key, default in (("stuck_window_s", STUCK_WINDOW_S), ("stuck_m", STUCK_M)):
+        value = ev.get(key, default)  # a run configured before these keys existed gets the defaults
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ConfigError(f"eval.{key} must be a number > 0, got {value!r}")
+        opts[key] = float(value)
     return opts
 
 
@@ -189,7 +218,8 @@ def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
     t0 = time.perf_counter()
     df = run_episodes(agent, task, episodes, action_scale=opts["action_scale"], figure_episodes=chosen,
                       out_dir=out_dir, video=opts["video"], split=split, label=label,
-                      progress=str(cfg.train.get("progress", "auto")))
+                      progress=str(cfg.train.get("progress", "auto")), stuck_window_s=opts["stuck_window_s"],
+                      stuck_m=opts["stuck_m"])
     wall = time.perf_counter() - t0
     summary = {"agent": name, "source": str(cfg.scenes.source), "split": split, **summarize(df),
                "wall_s": round(wall, 2), "episodes_per_s": round(len(df) / wall, 3),
@@ -200,6 +230,7 @@ def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
         print(format_table(df, f"{name} on {summary['source']} {split}: {len(df)} episodes (percent)"))
         print()
         print(format_scenes(df))
+        print("outcomes (percent): " + ", ".join(f"{o} {100 * summary['outcome_frac'][o]:.1f}" for o in OUTCOMES))
         print(f"\n{len(df)} episodes in {wall:.1f} s: {summary['episodes_per_s']:.2f} episodes/s, "
               f"{summary['env_steps_per_s']:.0f} env-steps/s on {task.num_envs} envs -> {out_dir}")
     return summary

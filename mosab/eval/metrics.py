@@ -15,6 +15,9 @@ the targets found, ``P`` the path length (sum of per-step displacements) and
 
 Averages are means over episodes (equal to the mean of the per-k means when k
 is spread evenly, as in the fixed evaluation sets).
+
+Each episode also has one :data:`OUTCOMES` entry (:func:`classify_outcomes`):
+why it ended, and for a step-limit end whether the robot had stalled.
 """
 from __future__ import annotations
 
@@ -25,6 +28,8 @@ from mosab.sim import geodesic
 
 #: Per-episode columns that are averaged by k (the summary and the tables).
 METRICS = ("success", "spl", "spl_greedy", "progress", "ppl")
+#: How an episode ended, one per episode (episodes.csv ``outcome``), in display order.
+OUTCOMES = ("success", "timeout_moving", "stuck", "collision_limit")
 
 
 def weighted(score: float, ref: float, path: float) -> float:
@@ -58,6 +63,29 @@ def episode_metrics(d0: np.ndarray, D: np.ndarray, found: np.ndarray, path_end: 
             "ref_optimal": ref_optimal, "ref_greedy": ref_greedy}
 
 
+def classify_outcomes(success, collision_limit, truncated, displacement, stuck_m: float) -> np.ndarray:
+    """One of :data:`OUTCOMES` per episode (arrays [E]): ``success`` (all
+    found) first, then ``collision_limit`` (terminated by the collision limit),
+    then a step-limit end (``truncated``) is ``stuck`` when the robot moved less
+    than ``stuck_m`` over the last window (``displacement``, metres) and
+    ``timeout_moving`` otherwise.  An episode with none of the three flags did
+    not end: an error."""
+    success, coll, trunc = (np.asarray(a, bool).reshape(-1) for a in (success, collision_limit, truncated))
+    disp = np.asarray(displacement, np.float64).reshape(-1)
+    if not (success | coll | trunc).all():
+        raise ValueError("classify_outcomes: an episode that is neither a success, a collision-limit end nor "
+                         "truncated has not ended")
+    return np.select([success, coll, disp < stuck_m], ["success", "collision_limit", "stuck"],
+                     "timeout_moving").astype(object)
+
+
+def outcome_fractions(outcome: pd.Series) -> dict | None:
+    """{outcome: fraction of episodes} over :data:`OUTCOMES` (None without episodes)."""
+    if not len(outcome):
+        return None
+    return {o: round(float((outcome == o).mean()), 4) for o in OUTCOMES}
+
+
 def by_k(df: pd.DataFrame, ks=range(1, 7)) -> pd.DataFrame:
     """Rows = :data:`METRICS` (plus ``episodes``), columns = k ("1".."6") and
     "avg"; a k without episodes is NaN."""
@@ -71,7 +99,9 @@ def by_k(df: pd.DataFrame, ks=range(1, 7)) -> pd.DataFrame:
 
 def summarize(df: pd.DataFrame) -> dict:
     """The summary of an evaluation: ``<metric>_avg``, ``<metric>_by_k`` (keys
-    "1".."6", null where no episode had that k), ``episodes``, and the same per
+    "1".."6", null where no episode had that k), ``episodes``, with an
+    ``outcome`` column ``outcome_frac`` ({outcome: fraction}) and
+    ``outcome_frac_by_k`` ("1".."6" -> the same or null), and the metrics per
     scene under ``per_scene``."""
     def block(sub: pd.DataFrame) -> dict:
         t = by_k(sub)
@@ -85,6 +115,10 @@ def summarize(df: pd.DataFrame) -> dict:
         return out
 
     summary = block(df)
+    if "outcome" in df:  # why episodes ended: overall and per k
+        summary["outcome_frac"] = outcome_fractions(df["outcome"])
+        summary["outcome_frac_by_k"] = {str(k): outcome_fractions(df.loc[df["k"] == k, "outcome"])
+                                        for k in range(1, 7)}
     summary["per_scene"] = {str(s): block(sub) for s, sub in df.groupby("scene", sort=True)}
     return summary
 

@@ -2,9 +2,11 @@
 report from its run folders alone (CSV/JSON/YAML; nothing is re-run).
 
 Writes ``<out>/<name>/report.md`` (GitHub-renderable, relative image links),
-``summary.csv`` (every number of the tables), ``paired.csv`` and the PNGs.
+``summary.csv`` (every number of the tables), ``paired.csv``, ``outcomes.csv``
+(why episodes fail) and the PNGs.
 Several folders combine into one report (baselines evaluated once, learned arms
-later); an (arm, seed) present twice keeps its newest run.
+later); an (arm, seed) present twice keeps its newest run.  Failed sweep jobs
+(``failed.json``) are listed with their errors under "Failed runs", not tabled.
 """
 from __future__ import annotations
 
@@ -15,8 +17,9 @@ import pandas as pd
 from mosab import io
 from mosab.errors import ConfigError
 from mosab.report import plots
-from mosab.report.runs import RunRecord, by_arm, find_runs
-from mosab.report.tables import TABLE_METRICS, markdown_paired, markdown_table, paired_rows, summary_table
+from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs
+from mosab.report.tables import (TABLE_METRICS, markdown_outcomes, markdown_paired, markdown_table, outcome_table,
+                                 paired_rows, summary_table)
 
 #: display names and the paper's row order; other arms follow, sorted
 LABELS = {"random": "Random", "map_only": "Map-only", "goal_prediction": "Goal prediction", "sgolam": "SGoLAM",
@@ -29,9 +32,11 @@ RUN_KEYS = ("seed", "arm", "command", "what", "checkpoint")
 def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours", note: str = "",
           resamples: int = 10_000, paired_resamples: int = 2_000, seed: int = 0,
           trajectories: int = 4) -> Path:
-    arms = by_arm(find_runs([Path(r) for r in roots]))
+    roots = [Path(r) for r in roots]
+    arms = by_arm(find_runs(roots))
     labels = arm_labels(arms)
     arms = {a: arms[a] for a in labels}
+    failed = [f for f in find_failed(roots) if f.command in ("train", None)]  # listed, never tabled
     blocks = sorted({b for runs in arms.values() for r in runs for b in r.evals}, key=_block_order)
     if reference not in arms:
         reference = next(iter(arms))
@@ -39,8 +44,10 @@ def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours
     note = note or str((arms[reference][0].config.get("report") or {}).get("note") or "")  # the study's own note
     summary = summary_table(arms, blocks, resamples, seed)
     paired = paired_rows(arms, reference, blocks, paired_resamples, seed)
+    outcomes = outcome_table(arms, blocks)
     io.atomic_write(out_dir / "summary.csv", lambda p: summary.to_csv(p, index=False, float_format="%.6g"))
     io.atomic_write(out_dir / "paired.csv", lambda p: paired.to_csv(p, index=False, float_format="%.6g"))
+    io.atomic_write(out_dir / "outcomes.csv", lambda p: outcomes.to_csv(p, index=False, float_format="%.6g"))
     images = {
         "curves": plots.learning_curves(arms, labels, out_dir / "learning_curves.png"),
         "by_k": plots.success_by_k(summary, labels, blocks, out_dir / "success_by_k.png") if blocks else None,
@@ -49,7 +56,8 @@ def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours
             "unseen" if "unseen" in blocks else (blocks[-1] if blocks else ""), out_dir / "trajectories.png",
             trajectories) if blocks else None,
     }
-    text = render(name, arms, labels, blocks, summary, paired, reference, images, out_dir, note)
+    text = render(name, arms, labels, blocks, summary, paired, reference, images, out_dir, note, outcomes,
+                  failed)
     return io.write_text(out_dir / "report.md", text)
 
 
@@ -65,14 +73,17 @@ def arm_labels(arms: dict) -> dict[str, str]:
     return out
 
 
-def render(name, arms, labels, blocks, summary, paired, reference, images, out_dir: Path, note: str) -> str:
+def render(name, arms, labels, blocks, summary, paired, reference, images, out_dir: Path, note: str,
+           outcomes: pd.DataFrame | None = None, failed: list[FailedRun] = ()) -> str:
     runs = [r for rs in arms.values() for r in rs]
     lines = [f"# mosab report: {name}", ""]
     if note:
         lines += [f"> {note}", ""]
     seeds = {labels[a]: len(rs) for a, rs in arms.items()}
     per_arm = ", ".join(f"{k}: {_plural(v, 'seed')}" for k, v in seeds.items())
-    lines += [f"{_plural(len(runs), 'run')}, {_plural(len(arms), 'arm')} ({per_arm}).", ""]
+    lines += [f"{_plural(len(runs), 'run')}, {_plural(len(arms), 'arm')} ({per_arm})."
+              + (f" {_plural(len(failed), 'run')} failed (below)." if failed else ""), ""]
+    lines += _failed(failed)
     lines += _protocol(arms, blocks, reference)
     for block in blocks:
         lines += [f"## {block.capitalize()} apartments", ""]
@@ -86,6 +97,13 @@ def render(name, arms, labels, blocks, summary, paired, reference, images, out_d
         if pair:
             lines += [f"**Paired comparison on the same {block} episodes** (percentage points; the interval "
                       "resamples seeds of both arms and the episodes; ✱ = it excludes 0):", "", pair, ""]
+        fail = markdown_outcomes(outcomes, block, labels) if outcomes is not None else ""
+        if fail:
+            lines += [f"**Why episodes fail** on {block} apartments (% of episodes, mean over seeds): all targets "
+                      "found; the step limit while still moving; the step limit after getting less than "
+                      "`eval.stuck_m` (straight line) over the last `eval.stuck_window_s` seconds (stuck); more "
+                      "than `task.max_collisions` collision steps."
+                      + (" – = evaluated before outcomes were recorded." if "| – |" in fail else ""), "", fail, ""]
     lines += ["## Figures", ""]
     captions = {"curves": "Learning curves", "by_k": "Success by number of objects (95% CI over seeds)",
                 "trajectories": "The same unseen episodes, side by side (final semantic maps; first seed)"}
@@ -95,9 +113,24 @@ def render(name, arms, labels, blocks, summary, paired, reference, images, out_d
     lines += _configs(arms, labels, reference)
     lines += _metadata(arms, labels)
     lines += ["## Files", "", "`summary.csv` holds every number of the tables (arm, block, metric, k, mean, ci_low, "
-              "ci_high, seeds, episodes); `paired.csv` the paired comparisons. Regenerate with "
+              "ci_high, seeds, episodes); `paired.csv` the paired comparisons; `outcomes.csv` why episodes fail "
+              "(arm, block, outcome, mean, seeds). Regenerate with "
               f"`mosab report <run folders> name={name}`.", ""]
     return "\n".join(lines)
+
+
+def _failed(failed: list[FailedRun]) -> list[str]:
+    """The failed sweep jobs with their one-line errors (the tables are built without them)."""
+    if not failed:
+        return []
+    labels = arm_labels({f.arm: None for f in failed})
+    out = ["## Failed runs", "", "Left out of the tables; each folder's `failed.json` holds the error and exit code.",
+           "", "| Method | seed | exit code | error | folder |", "|---|---:|---:|---|---|"]
+    for f in failed:
+        error = f.error.replace("|", "\\|")  # a table cell
+        out.append(f"| {labels[f.arm]} | {f.seed} | {f.exit_code} | {error} | `{f.path.name}` |")
+    out.append("")
+    return out
 
 
 def _plural(n: int, word: str) -> str:

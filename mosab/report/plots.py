@@ -14,7 +14,7 @@ import pandas as pd  # noqa: E402
 
 from mosab import io  # noqa: E402
 from mosab.report.runs import RunRecord  # noqa: E402
-from mosab.study import EVAL_DIR  # noqa: E402
+from mosab.run_folder import EVAL_DIR  # noqa: E402
 
 #: metrics.csv column -> panel title
 CURVES = {"success": "success (all training episodes)", "success_pred": "success (prediction episodes)",

@@ -3,7 +3,8 @@ files only (nothing is re-run).
 
 A run folder is any folder holding ``run.json`` and ``.hydra/config.yaml`` (a
 single run, a multirun job, a resumed run).  Training runs add
-``metrics.csv``; every study arm adds ``eval/<block>/episodes.csv``.
+``metrics.csv``; every study arm adds ``eval/<block>/episodes.csv``; a sweep
+job that failed holds ``failed.json`` instead of complete results.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import pandas as pd
 import yaml
 
 from mosab.errors import ConfigError
-from mosab.study import EVAL_DIR
+from mosab.run_folder import EVAL_DIR, FAILED_FILE
 
 
 @dataclass
@@ -31,23 +32,52 @@ class RunRecord:
     eval_summaries: dict[str, dict] = field(default_factory=dict)  # block -> summary.json
 
 
+@dataclass
+class FailedRun:
+    """A sweep job that failed (``failed.json``): listed in the report, never in its tables."""
+    path: Path
+    arm: str
+    seed: int
+    command: str | None
+    error: str  # the one-line error
+    exit_code: int
+
+
 def find_runs(roots: list[Path]) -> list[RunRecord]:
-    """Every run folder under ``roots`` that has an evaluation or training log,
-    sorted by (arm, seed, path)."""
+    """Every run folder under ``roots`` that has an evaluation or training log and
+    did not fail, sorted by (arm, seed, path)."""
     records = []
     for root in roots:
         root = Path(root)
         if not root.exists():
             raise ConfigError(f"report: {str(root)!r} does not exist")
         for info_file in sorted(root.rglob("run.json")):
+            if (info_file.parent / FAILED_FILE).is_file():
+                continue  # its partial logs would skew the tables: see find_failed
             rec = load_run(info_file.parent)
             if rec is not None and (rec.evals or rec.metrics is not None):
                 records.append(rec)
     if not records:
+        failed = len(find_failed(roots))
         raise ConfigError(f"report: no runs with results under {', '.join(map(str, roots))} (a run folder holds "
-                          f"run.json, .hydra/config.yaml and {EVAL_DIR}/<block>/episodes.csv or metrics.csv); "
+                          f"run.json, .hydra/config.yaml and {EVAL_DIR}/<block>/episodes.csv or metrics.csv"
+                          + (f"; {failed} failed, see their {FAILED_FILE}" if failed else "") + "); "
                           "run a study first, e.g. `mosab -m +ablation=ours,map_only seed=0,1`")
     return sorted(records, key=lambda r: (r.arm, r.seed, str(r.path)))
+
+
+def find_failed(roots: list[Path]) -> list[FailedRun]:
+    """Every failed sweep job under ``roots``, sorted by (arm, seed, path)."""
+    out = []
+    for root in roots:
+        for file in sorted(Path(root).rglob(FAILED_FILE)):
+            rec = json.loads(file.read_text())
+            cfg_file = file.parent / ".hydra" / "config.yaml"
+            config = (yaml.safe_load(cfg_file.read_text()) or {}) if cfg_file.is_file() else {}
+            out.append(FailedRun(path=file.parent, arm=str(config.get("arm", "?")), seed=int(config.get("seed", 0)),
+                                 command=config.get("command"), error=str(rec.get("error", "")),
+                                 exit_code=int(rec.get("exit_code", 1))))
+    return sorted(out, key=lambda r: (r.arm, r.seed, str(r.path)))
 
 
 def load_run(path: Path) -> RunRecord | None:

@@ -1,6 +1,7 @@
 """The paper's tables: arms x (1-obj ... K-obj, Avg) for success and SPL per
-evaluation block, mean over seeds with bootstrap intervals over seeds, and the
-paired comparisons against a reference arm."""
+evaluation block, mean over seeds with bootstrap intervals over seeds, the
+paired comparisons against a reference arm, and why episodes fail (the
+episodes.csv ``outcome`` column)."""
 from __future__ import annotations
 
 import numpy as np
@@ -13,6 +14,9 @@ from mosab.report.stats import paired_difference, seed_ci
 TABLE_METRICS = {"success": "Success", "spl": "SPL"}
 #: arms that read privileged information; never marked best
 PRIVILEGED = ("oracle",)
+#: episodes.csv ``outcome`` values (mosab.eval.metrics.OUTCOMES) -> column titles, in display order
+OUTCOME_TITLES = {"success": "Success", "timeout_moving": "Timed out while moving", "stuck": "Stuck",
+                  "collision_limit": "Collision limit"}
 
 
 def per_seed(runs: list[RunRecord], block: str, metric: str, ks: list[int]) -> pd.DataFrame:
@@ -140,4 +144,36 @@ def markdown_paired(paired: pd.DataFrame, block: str, labels: dict[str, str], re
             cells += [f"{100 * r[f'd_{m}']:+.1f}{mark}", f"[{lo:+.1f}, {hi:+.1f}]"]
         cells += [str(int(r["episodes"])), f"{int(r['seeds'])} vs {int(r['ref_seeds'])}"]
         lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def outcome_table(arms: dict[str, list[RunRecord]], blocks: list[str]) -> pd.DataFrame:
+    """Long table: arm, block, outcome, mean (each seed's fraction of episodes
+    with that outcome, averaged over seeds), seeds.  Evaluations without an
+    ``outcome`` column (run folders from before it existed) are left out; an arm
+    with none has no rows."""
+    rows = []
+    for block in blocks:
+        for arm, runs in arms.items():
+            fracs = [r.evals[block]["outcome"].value_counts(normalize=True) for r in runs
+                     if block in r.evals and "outcome" in r.evals[block] and len(r.evals[block])]
+            for outcome in OUTCOME_TITLES if fracs else ():
+                rows.append({"arm": arm, "block": block, "outcome": outcome,
+                             "mean": float(np.mean([f.get(outcome, 0.0) for f in fracs])), "seeds": len(fracs)})
+    return pd.DataFrame(rows, columns=["arm", "block", "outcome", "mean", "seeds"])
+
+
+def markdown_outcomes(outcomes: pd.DataFrame, block: str, labels: dict[str, str]) -> str:
+    """One row per arm, one column per outcome (percent); "–" for an arm whose
+    evaluations have no outcomes, no table when none has."""
+    sub = outcomes[outcomes.block == block]
+    if sub.empty:
+        return ""
+    lines = ["| Method | " + " | ".join(OUTCOME_TITLES.values()) + " | seeds |",
+             "|---|" + "---:|" * (len(OUTCOME_TITLES) + 1)]
+    for arm in labels:
+        rows = sub[sub.arm == arm].set_index("outcome")
+        cells = [f"{100 * rows.loc[o, 'mean']:.1f}" if o in rows.index else "–" for o in OUTCOME_TITLES]
+        seeds = str(int(rows["seeds"].max())) if len(rows) else "–"
+        lines.append(f"| {labels[arm]} | " + " | ".join([*cells, seeds]) + " |")
     return "\n".join(lines)

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit, prange
 
 from mosab.sim.batched import batched_kernel
-from mosab.sim.kernels import _open
+from mosab.sim.kernels import _open, segment_free
 
 _SQRT2 = math.sqrt(2.0)
 _PAD = 2  # border of blocked cells around a grid, so moves need no bounds checks
@@ -31,6 +31,8 @@ _PAD = 2  # border of blocked cells around a grid, so moves need no bounds check
 _FREE, _ANY, _BOTH = 0, 1, 2
 #: Value of ``ok`` (open cells) for an open cell whose 8 neighbours are open too.
 _OPEN_RING = 2
+#: Cells of path between two line-of-sight checks of the sight label.
+_SIGHT_STRIDE = 3.0
 
 
 def _moves(connectivity: int) -> list[tuple[int, int, float, tuple[int, int], tuple[int, int], int]]:
@@ -337,6 +339,59 @@ def waypoint(fields, goal, trav, h, w_, origin, cell_m, pose, lookahead_m=0.5):
         wp[n, 1] = oy + (r + 0.5) * cell_m
         reached[n] = hit
     return wp, reached
+
+
+@njit(cache=True)
+def _sight_one(field, trav, n, hn, wn, gx, gy, tx, ty, horizon):
+    """:func:`sight_waypoint` for one env, in cell units: (x, y) of the waypoint."""
+    if segment_free(trav, n, hn, wn, gx, gy, tx, ty):
+        return tx, ty  # the target is in straight-line reach: its exact bearing
+    r, c = int(math.floor(gy)), int(math.floor(gx))
+    best_x, best_y, walked, checked = c + 0.5, r + 0.5, 0.0, 0.0
+    while field[r, c] > 0.0 and walked < horizon:
+        nr, nc, _ = descend(field, trav, n, hn, wn, r, c, 1.0, 0.5)  # one grid step
+        if nr == r and nc == c:
+            break
+        walked += math.sqrt(float((nr - r) ** 2 + (nc - c) ** 2))
+        r, c = nr, nc
+        # Sight is checked every _SIGHT_STRIDE cells of path (each check walks the whole
+        # line, so checking every cell costs O(L^2)); the first cell or so may be cut by
+        # the robot's own corner, so the checks start past it.
+        if walked < 1.5 or walked - checked < _SIGHT_STRIDE:
+            continue
+        if not segment_free(trav, n, hn, wn, gx, gy, c + 0.5, r + 0.5):
+            break
+        best_x, best_y, checked = c + 0.5, r + 0.5, walked
+    return best_x, best_y
+
+
+@batched_kernel
+def sight_waypoint(fields, goal, goal_xy, trav, h, w_, origin, cell_m, pose, horizon_m):
+    """Any-angle waypoint: the end of the first leg of the string-pulled
+    (line-of-sight shortened) shortest path to ``goal_xy[n, goal[n]]``.
+
+    That is the target itself when the straight line to it stays on traversable
+    cells, else the farthest cell of the grid path (steepest descent of
+    ``fields[n, goal[n]]``, up to ``horizon_m`` of path) such that every path
+    cell up to it is in straight-line reach of the robot.  Unlike the grid walk
+    of :func:`waypoint`, whose 45-degree steps among tied shortest paths depend on
+    the world frame, its bearing rotates with the scene.  Returns xy [N, 2]; a
+    robot off the field gets its own position."""
+    n_env = pose.shape[0]
+    wp = np.empty((n_env, 2), np.float64)
+    for n in prange(n_env):
+        ox, oy = origin[n, 0], origin[n, 1]
+        gx, gy = (pose[n, 0] - ox) / cell_m, (pose[n, 1] - oy) / cell_m
+        r, c = int(math.floor(gy)), int(math.floor(gx))
+        field = fields[n, goal[n]]
+        wp[n, 0], wp[n, 1] = pose[n, 0], pose[n, 1]
+        if not (0 <= r < h[n] and 0 <= c < w_[n]) or not field[r, c] < math.inf:
+            continue
+        tx = (goal_xy[n, goal[n], 0] - ox) / cell_m
+        ty = (goal_xy[n, goal[n], 1] - oy) / cell_m
+        x, y = _sight_one(field, trav, n, h[n], w_[n], gx, gy, tx, ty, horizon_m / cell_m)
+        wp[n, 0], wp[n, 1] = ox + x * cell_m, oy + y * cell_m
+    return wp
 
 
 def waypoint_bin(wp_xy: np.ndarray, pose: np.ndarray, num_bins: int = 12) -> tuple[np.ndarray, np.ndarray]:

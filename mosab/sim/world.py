@@ -47,7 +47,9 @@ class GeodesicConfig:
     connectivity: int = 8  # 8 or 16 (knight moves: ~2.7% metric error instead of ~8%)
     margin_m: float = 0.2  # waypoint paths keep this clearance where the passage allows
     penalty: float = 4.0  # extra cost factor at zero clearance (0 disables the margin)
-    waypoint_m: float = 0.5  # lookahead along the path
+    label: str = "sight"  # sight: first leg of the string-pulled path (any angle) | grid: the grid walk
+    sight_horizon_m: float = 4.0  # sight: how far along the path to look for its first corner
+    waypoint_m: float = 0.5  # grid: lookahead along the path
     num_bins: int = 12
 
 
@@ -76,6 +78,9 @@ class WorldConfig:
             (0 <= self.camera.min_range_m < self.camera.max_range_m, "0 <= camera.min_range_m < max_range_m"),
             (self.geodesic.connectivity in (8, 16), "geodesic.connectivity must be 8 or 16"),
             (self.geodesic.num_bins >= 2, "geodesic.num_bins must be >= 2"),
+            (self.geodesic.label in ("sight", "grid"),
+             f"geodesic.label must be 'sight' or 'grid', got {self.geodesic.label!r}"),
+            (self.geodesic.sight_horizon_m > 0, "geodesic.sight_horizon_m must be > 0"),
         ]
         for ok, msg in checks:
             if not ok:
@@ -346,15 +351,19 @@ class World:
 
     def waypoint(self, goal: np.ndarray, lookahead_m: float | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The point ``waypoint_m`` ahead on the clearance-aware shortest path to goal
-        ``goal[N]`` of each env: (xy [N,2], angle [N] rad in the robot frame, CCW
-        positive, bin [N] with bin 0 centred straight ahead).  ``lookahead_m``
-        overrides the label's lookahead (path followers steer at a closer point so
-        their straight line to it does not cut door jambs)."""
+        """The label's waypoint on the clearance-aware shortest path to goal ``goal[N]``
+        of each env: (xy [N,2], angle [N] rad in the robot frame, CCW positive,
+        bin [N] with bin 0 centred straight ahead).  ``geodesic.label``: ``sight``
+        (:func:`geodesic.sight_waypoint`) or ``grid``, the point ``waypoint_m`` (or
+        ``lookahead_m``) along the grid walk."""
         gc = self.config.geodesic
         goal = np.asarray(goal, np.int64)
-        ahead = gc.waypoint_m if lookahead_m is None else lookahead_m
-        xy, _ = geodesic.waypoint(self.fields_pen, goal, self.trav, self.h, self.w, self.origin, self.config.cell_m,
-                                  self.pose, ahead)
+        if gc.label == "sight" and lookahead_m is None:
+            xy = geodesic.sight_waypoint(self.fields_pen, goal, self.goal_xy, self.trav, self.h, self.w,
+                                         self.origin, self.config.cell_m, self.pose, gc.sight_horizon_m)
+        else:
+            ahead = gc.waypoint_m if lookahead_m is None else lookahead_m
+            xy, _ = geodesic.waypoint(self.fields_pen, goal, self.trav, self.h, self.w, self.origin,
+                                      self.config.cell_m, self.pose, ahead)
         angle, bins = geodesic.waypoint_bin(xy, self.pose, gc.num_bins)
         return xy, angle, bins

@@ -2,6 +2,6 @@
 batched torchrl and gymnasium environments."""
 from mosab.task.config import TaskConfig
 from mosab.task.episodes import Episode, episode_set, sample_episode
-from mosab.task.gym_env import ENV_ID  # registers mosab/MultiObjectSearch-v0
+from mosab.task.gym_env import ENV_ID  # mosab/MultiObjectSearch-v0 (registered by `import mosab`)
 
 __all__ = ["ENV_ID", "TaskConfig", "Episode", "episode_set", "sample_episode"]

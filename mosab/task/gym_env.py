@@ -12,11 +12,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from mosab import GYM_ENV_ID as ENV_ID  # registered by `import mosab` (mosab/__init__.py)
 from mosab.sim.world import WorldConfig
 from mosab.task.config import TaskConfig
 from mosab.task.core import ObsConfig, SearchTask
-
-ENV_ID = "mosab/MultiObjectSearch-v0"
 
 
 class MultiObjectSearchGym(gym.Env):
@@ -83,11 +82,3 @@ class MultiObjectSearchGym(gym.Env):
         if self.render_mode == "rgb_array":
             return np.ascontiguousarray(self.task.map.rgb(self.task.world, 0)[::-1])
         return None
-
-
-def register() -> None:
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="mosab.task.gym_env:MultiObjectSearchGym")
-
-
-register()

@@ -7,11 +7,11 @@ an uninterrupted run on the same machine and thread count): the envs' state
 (world poses and goals, semantic map codes, state history, episode specs and
 counters, the task's and world's RNGs) is stored as tensors and plain values,
 the pending observation is rebuilt from it, and geodesic fields are recomputed
-from the scenes.  Files load with ``torch.load(weights_only=True)``.
+from the scenes.  Files load with ``torch.load(weights_only=True)``
+(:mod:`mosab.agents.checkpoint_io`).
 """
 from __future__ import annotations
 
-import pickle
 import random
 from pathlib import Path
 
@@ -20,9 +20,9 @@ import torch
 from omegaconf import OmegaConf
 
 from mosab import io
+# reading a checkpoint is shared with the learned agent (evaluation), so it lives below both
+from mosab.agents.checkpoint_io import CKPT_DIR, check_model, load
 from mosab.errors import ConfigError
-
-CKPT_DIR = "checkpoints"
 
 
 def state(trainer) -> dict:
@@ -87,36 +87,6 @@ def save(trainer, row: dict, best: bool = False) -> Path:
     return path
 
 
-def load(path: Path) -> dict:
-    """A checkpoint file, loaded safely (tensors and plain containers only)."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"checkpoint {str(path)!r} not found")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as err:  # it names a global: code would run on a full unpickle
-        what = next((line.strip() for line in str(err).splitlines() if "GLOBAL" in line or "global" in line), "")
-        raise ConfigError(f"checkpoint {str(path)!r} refused: it holds pickled objects, not only tensors and plain "
-                          f"values ({what or 'weights_only load failed'}); mosab never runs code from a checkpoint, "
-                          f"use one written by mosab") from None
-    except Exception as err:  # a truncated or foreign file
-        first = " ".join(str(err).split()).split(". ")[0]
-        raise ConfigError(f"checkpoint {str(path)!r} cannot be read ({type(err).__name__}: {first}); it is truncated "
-                          f"or not a mosab checkpoint, use another one (checkpoints/step_*.pt)") from None
-
-
-def resolve(path: str | Path, prefer: str = "best") -> Path:
-    """A checkpoint file from a run folder (``checkpoints/best.pt``, else latest) or a file."""
-    path = Path(path)
-    if path.is_dir():
-        for name in ((prefer, "latest") if prefer != "latest" else ("latest",)):
-            cand = path / CKPT_DIR / f"{name}.pt"
-            if cand.is_file():
-                return cand
-        raise ConfigError(f"run folder {str(path)!r} holds no checkpoint ({CKPT_DIR}/best.pt or latest.pt)")
-    return path
-
-
 def restore(trainer, st: dict) -> None:
     """Load a checkpoint's state into a freshly built trainer (the logs are
     truncated last, once everything else has loaded)."""
@@ -153,23 +123,3 @@ def maybe_resume(trainer) -> bool:
         return False
     restore(trainer, load(latest))
     return True
-
-
-def check_model(modules: torch.nn.Module, st: dict) -> None:
-    """Refuse a checkpoint whose architecture differs, naming the differing keys."""
-    have = {k: tuple(v.shape) for k, v in modules.state_dict().items()}
-    got = {k: tuple(v.shape) for k, v in st["model"].items()}
-    missing = sorted(set(have) - set(got))
-    extra = sorted(set(got) - set(have))
-    shapes = sorted(k for k in set(have) & set(got) if have[k] != got[k])
-    if missing or extra or shapes:
-        parts = []
-        if missing:
-            parts.append(f"missing in checkpoint: {', '.join(missing[:6])}")
-        if extra:
-            parts.append(f"not in this model: {', '.join(extra[:6])}")
-        if shapes:
-            parts.append("shape differs: " + ", ".join(f"{k} {got[k]} vs {have[k]}" for k in shapes[:6]))
-        raise ConfigError("checkpoint does not match the configured model (" + "; ".join(parts) +
-                          "); use the checkpoint's own model/obs settings (its run's .hydra/config.yaml) "
-                          "or a new run folder")

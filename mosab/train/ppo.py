@@ -26,11 +26,12 @@ from mosab.agents.actions import LOG_PROB, POLICY_ACTION
 from mosab.agents.encoders import scale_maps
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError, Stopped, TrainingDiverged
+from mosab.progress import Progress
 from mosab.registry import get
 from mosab.task.core import build_task
 from mosab.task.torchrl_env import MultiObjectSearchEnv
 from mosab.train import checkpoint
-from mosab.train.logger import CsvLog, Progress
+from mosab.train.logger import CsvLog
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
 
@@ -249,6 +250,15 @@ class Trainer:
             row["pred_acc_seen"] = round(float(correct[seen].mean()), 4) if seen.any() else float("nan")
             row["pred_acc_unseen"] = round(float(correct[~seen].mean()), 4) if (~seen).any() else float("nan")
             row["target_seen_frac"] = round(float(seen.float().mean()), 4)
+            # the same per episode kind (ground-truth direction input or the policy's own prediction)
+            pred_ep = batch["pred_episode"]
+            if pred_ep.shape != seen.shape or correct.shape != seen.shape:
+                raise ValueError(f"pred_episode {tuple(pred_ep.shape)}, pred_correct {tuple(correct.shape)} and "
+                                 f"target_seen {tuple(seen.shape)} must all be [N, T]")
+            for kind, in_kind in (("gt", ~pred_ep), ("pred", pred_ep)):
+                for part, on_map in (("seen", seen), ("unseen", ~seen)):
+                    sel = in_kind & on_map
+                    row[f"pred_acc_{kind}_{part}"] = round(float(correct[sel].mean()), 4) if sel.any() else float("nan")
         log_std = [p for n, p in self.model.actor.named_parameters() if n.endswith("log_std")]
         if log_std:
             row["action_std"] = round(float(log_std[0].detach().exp().mean()), 4)

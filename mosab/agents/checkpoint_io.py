@@ -1,0 +1,86 @@
+"""Reading a checkpoint: the safe load (``torch.load(weights_only=True)``), the
+run folder's file, the recorded config, and the model built from it.
+
+Both the learned agent (evaluation) and the trainer (resume) read checkpoints,
+so this lives below both; writing them and resuming a run stay in
+:mod:`mosab.train.checkpoint`.
+"""
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+
+import torch
+from omegaconf import OmegaConf
+
+from mosab.agents.policy import SearchModel, build_model
+from mosab.errors import ConfigError
+
+CKPT_DIR = "checkpoints"
+
+
+def load(path: Path) -> dict:
+    """A checkpoint file, loaded safely (tensors and plain containers only)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"checkpoint {str(path)!r} not found")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as err:  # it names a global: code would run on a full unpickle
+        what = next((line.strip() for line in str(err).splitlines() if "GLOBAL" in line or "global" in line), "")
+        raise ConfigError(f"checkpoint {str(path)!r} refused: it holds pickled objects, not only tensors and plain "
+                          f"values ({what or 'weights_only load failed'}); mosab never runs code from a checkpoint, "
+                          f"use one written by mosab") from None
+    except Exception as err:  # a truncated or foreign file
+        first = " ".join(str(err).split()).split(". ")[0]
+        raise ConfigError(f"checkpoint {str(path)!r} cannot be read ({type(err).__name__}: {first}); it is truncated "
+                          f"or not a mosab checkpoint, use another one (checkpoints/step_*.pt)") from None
+
+
+def resolve(path: str | Path, prefer: str = "best") -> Path:
+    """A checkpoint file from a run folder (``checkpoints/best.pt``, else latest) or a file."""
+    path = Path(path)
+    if path.is_dir():
+        for name in ((prefer, "latest") if prefer != "latest" else ("latest",)):
+            cand = path / CKPT_DIR / f"{name}.pt"
+            if cand.is_file():
+                return cand
+        raise ConfigError(f"run folder {str(path)!r} holds no checkpoint ({CKPT_DIR}/best.pt or latest.pt)")
+    return path
+
+
+def config(st: dict):
+    """The resolved config the checkpoint's run was trained with."""
+    return OmegaConf.create(st["config"])
+
+
+def check_model(modules: torch.nn.Module, st: dict) -> None:
+    """Refuse a checkpoint whose architecture differs, naming the differing keys."""
+    have = {k: tuple(v.shape) for k, v in modules.state_dict().items()}
+    got = {k: tuple(v.shape) for k, v in st["model"].items()}
+    missing = sorted(set(have) - set(got))
+    extra = sorted(set(got) - set(have))
+    shapes = sorted(k for k in set(have) & set(got) if have[k] != got[k])
+    if missing or extra or shapes:
+        parts = []
+        if missing:
+            parts.append(f"missing in checkpoint: {', '.join(missing[:6])}")
+        if extra:
+            parts.append(f"not in this model: {', '.join(extra[:6])}")
+        if shapes:
+            parts.append("shape differs: " + ", ".join(f"{k} {got[k]} vs {have[k]}" for k in shapes[:6]))
+        raise ConfigError("checkpoint does not match the configured model (" + "; ".join(parts) +
+                          "); use the checkpoint's own model/obs settings (its run's .hydra/config.yaml) "
+                          "or a new run folder")
+
+
+def load_model(st: dict, task) -> SearchModel:
+    """The checkpoint's model (built from its own config for ``task``'s observations),
+    its weights loaded, in eval mode."""
+    tc = task.task_cfg
+    model = build_model(config(st), task.observe(), task.num_bins, tc.history, tc.num_categories)
+    modules = model.modules()
+    check_model(modules, st)
+    modules.load_state_dict(st["model"])
+    modules.eval()
+    return model

@@ -1,0 +1,247 @@
+"""``mosab bench predictor``: how well can the direction label be predicted, and by what?
+
+An instrument for the prediction head, judged on fixed data rather than on each
+policy's own rollouts (whose states differ from run to run):
+
+1. log datasets from rollouts of a named behaviour (``bench.predictor.behaviour``:
+   sgolam, oracle or random, with ``action_noise``; or ``checkpoint``, the learned
+   agent given by ``checkpoint=``) on the train and on the test apartments: both
+   crops, the state, the label, whether the target is on the map, the episode kind;
+2. train and score on the unseen (test) apartments:
+
+   - **A** the configured encoder + head from scratch, supervised;
+   - **B** a checkpoint's encoder, frozen, with a new head (with ``checkpoint=``);
+   - **C** a checkpoint's head as it is (with ``checkpoint=``);
+   - **D** baselines: the most frequent training bin, and the bearing of the
+     closest target when it is on the map (else the most frequent bin).
+
+Each reports top-1 and within-one-bin, overall and split by whether the target
+is on the map.  B >> C: the head is starved; A >> B: the encoder is starved;
+A ~ D: the network cannot represent the label.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf, open_dict
+
+from mosab.errors import ConfigError
+
+BUDGETS = {  # env steps per env (train, test), sample stride, epochs
+    "tiny": (48, 24, 2, 1),
+    "default": (9000, 1500, 2, 8),
+    "large": (27000, 3000, 2, 8),
+}
+BEHAVIOURS = ("sgolam", "oracle", "random", "checkpoint")
+
+
+@dataclass
+class Dataset:
+    coarse: np.ndarray  # uint8 [M, 3, S, S]
+    fine: np.ndarray
+    state: np.ndarray  # float32 [M, D]
+    label: np.ndarray  # int64 [M]
+    goal_bin: np.ndarray  # int64 [M]: bearing bin of the closest remaining target
+    seen: np.ndarray  # bool [M]: that target is on the map
+    pred_episode: np.ndarray  # bool [M]
+
+    def __len__(self) -> int:
+        return len(self.label)
+
+
+def _behaviour(cfg, task, name: str, seed: int):
+    """The agent that drives the rollouts."""
+    from mosab import registry
+
+    if name == "checkpoint":
+        from mosab.agents.learned import load_agent
+
+        if cfg.get("checkpoint") is None:
+            raise ConfigError("bench.predictor.behaviour=checkpoint needs checkpoint=<run dir or file>")
+        return load_agent(cfg, task)
+    params = OmegaConf.to_container(OmegaConf.load(resources.files("mosab.conf") / "agent" / f"{name}.yaml"))
+    params.pop("name")
+    return registry.get("agent", name)(task, seed=seed, **params)
+
+
+def collect(cfg, split: str, steps: int, stride: int, seed: int) -> Dataset:
+    """Roll the behaviour for ``steps`` steps of every env on ``split``, keeping every
+    ``stride``-th step's observation; finished episodes restart at once."""
+    from mosab.task.core import build_task
+
+    p = cfg.bench.predictor
+    ev = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    with open_dict(ev):
+        ev.scenes.split = split
+    task = build_task(ev, seed=seed)
+    agent = _behaviour(ev, task, str(p.behaviour), seed)
+    rng = np.random.default_rng(seed)
+    noise = float(p.action_noise)
+    keys = ("coarse_map", "fine_map", "state", "waypoint_bin", "goal_bin", "target_seen")
+    parts: dict[str, list] = {k: [] for k in keys}
+    kinds = []
+    task.reset(np.arange(task.num_envs))
+    agent.reset(task, np.arange(task.num_envs))
+    for t in range(steps):
+        obs = task.observe()
+        if t % stride == 0:
+            for k in keys:
+                parts[k].append(obs[k])
+            kinds.append(task.pred_episode.copy())
+        actions, prediction = agent.act(task, obs if agent.needs_observation else None)
+        if noise > 0:
+            actions = np.clip(actions + noise * rng.standard_normal(actions.shape), -1.0, 1.0)
+        _, terminated, truncated, _ = task.step(actions, prediction)
+        done = np.flatnonzero(terminated | truncated)
+        if len(done):
+            task.reset(done)
+            agent.reset(task, done)
+    cat = {k: np.concatenate(v) for k, v in parts.items()}
+    return Dataset(cat["coarse_map"], cat["fine_map"], cat["state"].astype(np.float32),
+                   cat["waypoint_bin"].astype(np.int64), cat["goal_bin"].astype(np.int64),
+                   cat["target_seen"].astype(bool), np.concatenate(kinds))
+
+
+def scores(pred: np.ndarray, data: Dataset, num_bins: int) -> dict:
+    """top-1 and within-one-bin, overall and split by target on the map."""
+    off = np.abs(((pred - data.label) + num_bins // 2) % num_bins - num_bins // 2)
+    out = {}
+    for name, mask in (("", np.ones(len(data), bool)), ("_target_mapped", data.seen),
+                       ("_target_unmapped", ~data.seen)):
+        out[f"top1{name}"] = round(float((off[mask] == 0).mean()), 4) if mask.any() else float("nan")
+        out[f"within1{name}"] = round(float((off[mask] <= 1).mean()), 4) if mask.any() else float("nan")
+    return out
+
+
+class _Net(torch.nn.Module):
+    """Encoder + head as one module (the head reads map features and its state slots)."""
+
+    def __init__(self, model):
+        super().__init__()
+        self.encoder, self.head = model.encoder.module, model.head
+        self.register_buffer("head_index", model.head_index, persistent=False)
+
+    def features(self, coarse, fine):
+        return self.encoder(coarse, fine).float()
+
+    def forward(self, coarse, fine, state):
+        return self.head(torch.cat([self.features(coarse, fine), state[:, self.head_index]], -1)).float()
+
+
+def _batches(data: Dataset, idx: np.ndarray, size: int):
+    from mosab.agents.encoders import scale_maps
+
+    for b in np.array_split(idx, max(1, math.ceil(len(idx) / size))):
+        yield (scale_maps(torch.from_numpy(data.coarse[b]), torch.bfloat16),
+               scale_maps(torch.from_numpy(data.fine[b]), torch.bfloat16),
+               torch.from_numpy(data.state[b]), torch.from_numpy(data.label[b]))
+
+
+def _predict(net, data: Dataset, features_only: bool = False) -> np.ndarray:
+    net.eval()
+    out = []
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        for coarse, fine, state, _ in _batches(data, np.arange(len(data)), 512):
+            out.append(net.features(coarse, fine) if features_only else net(coarse, fine, state).argmax(-1))
+    return torch.cat(out).float().numpy() if features_only else torch.cat(out).numpy()
+
+
+def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None) -> float:
+    """Cross-entropy on the labels (``params``: what to train, default all)."""
+    gen = torch.Generator().manual_seed(seed)
+    opt = torch.optim.Adam(list(params if params is not None else net.parameters()), lr=lr)
+    net.train()
+    loss = torch.zeros(())
+    for _ in range(epochs):
+        order = torch.randperm(len(data), generator=gen).numpy()
+        for coarse, fine, state, label in _batches(data, order, 256):
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                logits = net(coarse, fine, state)
+            loss = torch.nn.functional.cross_entropy(logits.float(), label)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+    return float(loss.detach())
+
+
+def _new_model(cfg, data: Dataset, num_bins: int, history: int, num_categories: int):
+    from mosab.agents.policy import build_model
+
+    obs = {"coarse_map": data.coarse[:1], "fine_map": data.fine[:1]}
+    model = build_model(cfg, obs, num_bins, history, num_categories)
+    if model.head is None:
+        raise ConfigError("bench predictor needs a prediction head (head=waypoint_bins), got head=none")
+    return model
+
+
+def run(cfg) -> dict:
+    """The benchmark: JSON-ready figures (see the module doc)."""
+    from mosab.runinfo import set_threads
+
+    p = cfg.bench.predictor
+    if str(p.behaviour) not in BEHAVIOURS:
+        raise ConfigError(f"bench.predictor.behaviour must be one of {', '.join(BEHAVIOURS)}, got {p.behaviour!r}")
+    if str(p.budget) not in BUDGETS:
+        raise ConfigError(f"bench.predictor.budget must be one of {', '.join(BUDGETS)}, got {p.budget!r}")
+    if cfg.model.head.name != "waypoint_bins":
+        raise ConfigError(f"bench predictor scores the 12-bin label: needs head=waypoint_bins, got {cfg.model.head.name}")
+    set_threads(int(cfg.train.threads))
+    torch.manual_seed(int(cfg.seed))
+    train_steps, test_steps, stride, epochs = BUDGETS[str(p.budget)]
+    epochs = int(p.epochs) if p.get("epochs") is not None else epochs
+    seed = int(cfg.seed)
+    t0 = time.perf_counter()
+    train = collect(cfg, "train", train_steps, stride, seed)
+    test = collect(cfg, "test", test_steps, stride + 1, seed + 1)  # odd stride: other phases of the episodes
+    t_collect = time.perf_counter() - t0
+    num_bins = int(cfg.world.geodesic.num_bins)
+    hist, cats = int(cfg.task.history), int(cfg.task.num_categories)
+    out: dict = {"what": "predictor", "behaviour": str(p.behaviour), "budget": str(p.budget),
+                 "label": str(cfg.world.geodesic.label), "train_samples": len(train), "test_samples": len(test),
+                 "train_target_mapped_frac": round(float(train.seen.mean()), 4),
+                 "test_target_mapped_frac": round(float(test.seen.mean()), 4),
+                 "train_env_steps": train_steps * int(cfg.world.num_envs), "epochs": epochs}
+
+    majority = int(np.bincount(train.label, minlength=num_bins).argmax())
+    variants = {"D_majority": np.full(len(test), majority),
+                "D_mapped_bearing": np.where(test.seen, test.goal_bin, majority)}
+
+    t1 = time.perf_counter()
+    net = _Net(_new_model(cfg, train, num_bins, hist, cats)).to(memory_format=torch.channels_last)
+    train_supervised(net, train, epochs, float(p.lr), seed)
+    variants["A_scratch"] = _predict(net, test)
+    out["A_train_top1"] = scores(_predict(net, train), train, num_bins)["top1"]
+    t_a = time.perf_counter() - t1
+
+    if cfg.get("checkpoint") is not None:
+        from mosab.agents import checkpoint_io
+
+        st = checkpoint_io.load(checkpoint_io.resolve(cfg.checkpoint))
+        ck_cfg = checkpoint_io.config(st)
+        ck = _new_model(ck_cfg, train, num_bins, hist, cats)
+        ck.modules().load_state_dict(st["model"])
+        ck_net = _Net(ck).to(memory_format=torch.channels_last)
+        variants["C_checkpoint_head"] = _predict(ck_net, test)
+        # B: its encoder frozen, a new head of the same shape trained on its features
+        fresh = _new_model(ck_cfg, train, num_bins, hist, cats).head
+        ck_net.head = fresh
+        for q in ck_net.encoder.parameters():
+            q.requires_grad_(False)
+        train_supervised(ck_net, train, epochs, float(p.lr), seed, params=fresh.parameters())
+        variants["B_frozen_encoder"] = _predict(ck_net, test)
+        out["checkpoint"] = str(cfg.checkpoint)
+
+    for name, pred in variants.items():
+        for k, v in scores(pred, test, num_bins).items():
+            out[f"{name}_{k}"] = v
+    best = "A_scratch"
+    out.update(top1_unseen_apartments=out[f"{best}_top1"], top1_target_mapped=out[f"{best}_top1_target_mapped"],
+               top1_target_unmapped=out[f"{best}_top1_target_unmapped"],
+               within1_target_mapped=out[f"{best}_within1_target_mapped"],
+               collect_s=round(t_collect, 1), train_a_s=round(t_a, 1), wall_s=round(time.perf_counter() - t0, 1))
+    return out

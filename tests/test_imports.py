@@ -1,0 +1,75 @@
+"""What `import mosab` gives (the gymnasium env id, nothing heavy) and the
+package's layering: components and reports never import the trainer."""
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+from conftest import REPO
+
+
+def _python(code: str) -> str:
+    """Run ``code`` in a fresh interpreter (nothing imported yet); returns stdout."""
+    res = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return res.stdout
+
+
+def test_import_mosab_registers_the_gym_env_without_torch():
+    out = _python("import sys, mosab, gymnasium as gym\n"
+                  "assert 'mosab/MultiObjectSearch-v0' in gym.registry\n"
+                  "print(sorted(m for m in ('torch', 'numba', 'mosab.task') if m in sys.modules))\n"
+                  "env = gym.make('mosab/MultiObjectSearch-v0')\n"
+                  "print(type(env.unwrapped).__name__)")
+    assert out.split("\n")[:2] == ["[]", "MultiObjectSearchGym"]
+
+
+def test_gym_make_with_the_module_prefix_needs_no_import():
+    out = _python("import sys, warnings, gymnasium as gym\n"
+                  "assert 'mosab' not in sys.modules\n"
+                  "warnings.filterwarnings('error', '.*Overriding environment')  # registered twice\n"
+                  "env = gym.make('mosab:mosab/MultiObjectSearch-v0')\n"
+                  "import mosab.task, mosab.task.gym_env\n"
+                  "obs, info = env.reset(seed=0)\n"
+                  "print(type(env.unwrapped).__name__, sorted(obs))")
+    assert out.strip() == "MultiObjectSearchGym ['coarse_map', 'fine_map', 'state']"
+
+
+def test_components_evaluation_and_reports_do_not_import_the_trainer():
+    out = _python("import sys\n"
+                  "import mosab.report.plots, mosab.report.build, mosab.report.callback\n"
+                  "print(sorted(m for m in sys.modules if m.startswith(('mosab.train', 'mosab.study'))))\n"
+                  "import mosab.agents.learned, mosab.eval.evaluate\n"
+                  "print('mosab.train.ppo' in sys.modules)")
+    assert out.split("\n")[:2] == ["[]", "False"]
+
+
+#: package -> modules it must never import, not even lazily inside a function
+FORBIDDEN = {"sim": ("mosab.agents", "mosab.train", "mosab.study", "mosab.eval", "torch"),
+             "mapping": ("mosab.agents", "mosab.train", "mosab.study", "mosab.eval", "torch"),
+             "task": ("mosab.agents", "mosab.train", "mosab.study"),
+             "agents": ("mosab.train", "mosab.study"),
+             "eval": ("mosab.train", "mosab.study"),
+             "report": ("mosab.train", "mosab.study", "mosab.agents", "mosab.eval", "torch")}
+
+
+def _imports(path: Path) -> set[str]:
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module)
+            out |= {f"{node.module}.{a.name}" for a in node.names}  # `from mosab import study`
+    return out
+
+
+def test_layering_holds_for_lazy_imports_too():
+    bad = []
+    for package, forbidden in FORBIDDEN.items():
+        for path in sorted((REPO / "mosab" / package).rglob("*.py")):
+            bad += [f"{path.relative_to(REPO)} imports {m}" for m in sorted(_imports(path))
+                    if any(m == f or m.startswith(f + ".") for f in forbidden)]
+    assert not bad, bad
