@@ -64,6 +64,7 @@ task:                    # episodes, found rule, rewards, episode ends (paper va
   max_steps: 3500
   history: 16
   direction_label: waypoint       # GT direction input: waypoint bin | goal (the closest target's bearing)
+  gt_kappa: null                  # null: the GT direction input is one-hot; a number: softmax(kappa cos) around its angle
 
 obs:                     # egocentric crops of the semantic map (paper sizes)
   coarse_px: 224

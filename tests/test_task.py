@@ -256,3 +256,18 @@ def test_in_open_space_the_label_is_the_targets_bearing_in_the_crop():
             assert o["waypoint_bin"][0] == int(np.floor(np.mod(pixel_angle + width / 2, 2 * np.pi) / width)) % 12
             checked += 1
     assert checked >= 20
+
+
+def test_soft_ground_truth_direction_peaks_at_the_label():
+    src = ProceduralSource("train", num_scenes=4, base_seed=0)
+    soft = SearchTask(src, TaskConfig(k_max=3, gt_kappa=3.0), WorldConfig(num_envs=4), SMALL, seed=0)
+    hard = SearchTask(src, TaskConfig(k_max=3), WorldConfig(num_envs=4), SMALL, seed=0)
+    for t in (soft, hard):
+        t.reset(np.arange(4))
+    d = soft.state()[:, soft.slots["direction"]]
+    np.testing.assert_allclose(d.sum(1), 1.0, atol=1e-5)
+    assert (d.argmax(1) == soft.labels["waypoint_bin"]).all() and 0.25 < d.max() < 0.45  # as soft as a prediction
+    one_hot = hard.state()[:, hard.slots["direction"]]
+    assert (one_hot.max(1) == 1.0).all() and (one_hot.sum(1) == 1.0).all()
+    with pytest.raises(ConfigError, match="gt_kappa"):
+        TaskConfig(gt_kappa=0.0)

@@ -204,8 +204,11 @@ def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
     from mosab.task.core import build_task
     from mosab.task.episodes import SceneSubset, episode_set
 
+    from mosab.runinfo import set_threads
+
     check_choice(cfg)
     opts = _eval_options(cfg.eval, int(cfg.task.num_categories))
+    set_threads(int(cfg.train.threads))  # as training: parallel evaluations must not oversubscribe the cores
     task = build_task(cfg, num_envs=opts["num_envs"])
     agent = make_agent(cfg, task)
     name = cfg.agent.name if cfg.get("agent") is not None else f"checkpoint:{cfg.checkpoint}"

@@ -25,6 +25,7 @@ class TaskConfig:
     max_steps: int = 3500  # truncated
     history: int = 16  # steps of prediction / pose / collision history in the state vector
     direction_label: str = "waypoint"  # ground truth shown as the direction input: waypoint bin, or "goal" bearing bin
+    gt_kappa: float | None = None  # None: the ground truth as a one-hot; a number: softmax(kappa cos) over the bins
     placement_tries: int = 50
 
     def __post_init__(self) -> None:
@@ -43,6 +44,7 @@ class TaskConfig:
             (self.max_collisions >= 0 and self.max_steps >= 1, "max_collisions >= 0 and max_steps >= 1"),
             (self.history >= 1, "history must be >= 1"),
             (self.direction_label in ("waypoint", "goal"), "direction_label must be 'waypoint' or 'goal'"),
+            (self.gt_kappa is None or self.gt_kappa > 0, "gt_kappa must be null (one-hot) or > 0"),
         ]
         for ok, msg in checks:
             if not ok:

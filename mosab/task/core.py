@@ -245,8 +245,7 @@ class SearchTask:
         """float32 [N, D] robot-state vector (slots documented in :mod:`mosab.task.state`)."""
         s, h, b = self.slots, self.history, self.num_bins
         out = np.zeros((self.num_envs, s["goal"].stop), np.float32)
-        label = "goal_bin" if self.task_cfg.direction_label == "goal" else "waypoint_bin"
-        gt = np.eye(b, dtype=np.float32)[self.labels[label]]
+        gt = self.gt_direction()
         out[:, s["direction"]] = np.where(self.pred_episode[:, None], h.last_pred, gt)
         out[:, s["pred_history"]] = h.preds.reshape(self.num_envs, -1)
         out[:, s["pose_var"]] = h.pose_var()
@@ -256,6 +255,20 @@ class SearchTask:
         out[:, s["prev_action"]] = self.prev_action
         out[:, s["goal"]] = self.goal_vector()
         return out
+
+    def gt_direction(self) -> np.ndarray:
+        """float32 [N, B]: the ground-truth direction input, one-hot on the label's bin or,
+        with ``task.gt_kappa``, a von Mises-shaped distribution around the label's angle
+        (as soft as the predictions the policy sees in prediction episodes)."""
+        goal = self.task_cfg.direction_label == "goal"
+        kappa = self.task_cfg.gt_kappa
+        if kappa is None:
+            return np.eye(self.num_bins, dtype=np.float32)[self.labels["goal_bin" if goal else "waypoint_bin"]]
+        angle = self.labels["goal_angle" if goal else "waypoint_angle"].astype(np.float64)
+        centres = np.arange(self.num_bins) * (2 * np.pi / self.num_bins)
+        logits = kappa * np.cos(centres[None] - angle[:, None])
+        p = np.exp(logits - logits.max(1, keepdims=True))
+        return (p / p.sum(1, keepdims=True)).astype(np.float32)
 
     def goal_vector(self) -> np.ndarray:
         """float32 [N, C]: 1 for each still-wanted category."""
