@@ -79,6 +79,7 @@ model:
   hidden: 64             # actor and critic MLP width
   map_proj: 32           # width of the map projection in late fusion
   critic_map_grad: true  # false: the critic reads the map features detached (the value loss leaves the encoder alone)
+  init: null             # a file of `mosab bench predictor bench.predictor.save=<file>`: pre-trained encoder + head
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000
@@ -120,6 +121,7 @@ bench:
     budget: default      # tiny | default (<= 15 min on 2 cores) | large (3x the train data)
     epochs: null         # supervised epochs (null: the budget's)
     lr: 5.0e-4           # Adam, for variants A and B
+    save: null           # a file: variant A's encoder + head, for `model.init=<file>` (+ablation=pretrained)
 
 show:
   out: reports/world     # `mosab show world` writes its pictures and page here

@@ -129,7 +129,7 @@ def test_bench_predictor_contract(tmp_path):
                     cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     res = run_mosab("bench", "predictor", "preset=smoke", "bench.predictor.budget=tiny", f"checkpoint={run_dir}",
-                    f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+                    f"bench.predictor.save={tmp_path}/init.pt", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     result = json.loads(res.stdout.strip().splitlines()[-1])
     assert result["what"] == "predictor" and result["behaviour"] == "sgolam" and result["label"] == "sight"
@@ -142,6 +142,8 @@ def test_bench_predictor_contract(tmp_path):
     assert result["top1_unseen_apartments"] == result["A_scratch_top1"]
     for key in ("top1_target_mapped", "top1_target_unmapped"):
         assert key in result
+    assert result["saved"] == f"{tmp_path}/init.pt"
+    _check_model_init(tmp_path / "init.pt", tmp_path)
     # the bearing baseline is exact on mapped targets in straight-line reach, never worse than the majority bin there
     if result["test_target_mapped_frac"] > 0:
         assert result["D_mapped_bearing_top1_target_mapped"] >= result["D_majority_top1_target_mapped"]
@@ -151,3 +153,27 @@ def test_bench_predictor_rejects_an_unknown_behaviour(tmp_path):
     res = run_mosab("bench", "predictor", "preset=smoke", "bench.predictor.behaviour=nobody",
                     f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
     assert res.returncode == 2 and "bench.predictor.behaviour must be one of" in res.stderr
+
+
+def _check_model_init(path, tmp_path):
+    """model.init loads variant A's encoder and head into a new trainer; a mismatching model is refused."""
+    import torch
+    from hydra import compose, initialize_config_module
+
+    from mosab.errors import ConfigError
+    from mosab.train.ppo import Trainer
+
+    def config(*overrides):
+        with initialize_config_module("mosab.conf", version_base="1.3"):
+            return compose("config", overrides=["command=train", "preset=smoke", *overrides])
+
+    saved = torch.load(path, weights_only=True)
+    tr = Trainer(config(f"model.init={path}"), tmp_path / "a")
+    for k, v in tr.model.encoder.state_dict().items():
+        assert torch.equal(v, saved["encoder"][k]), k
+    fresh = Trainer(config(), tmp_path / "b")
+    assert not all(torch.equal(v, saved["head"][k]) for k, v in fresh.model.head.state_dict().items())
+    with pytest.raises(ConfigError, match="does not match"):
+        Trainer(config(f"model.init={path}", "obs.coarse_px=40"), tmp_path / "c")
+    with pytest.raises(ConfigError, match="not found"):
+        Trainer(config(f"model.init={tmp_path}/missing.pt"), tmp_path / "d")

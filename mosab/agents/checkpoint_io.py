@@ -84,3 +84,33 @@ def load_model(st: dict, task) -> SearchModel:
     modules.load_state_dict(st["model"])
     modules.eval()
     return model
+
+
+def write_init(path: str | Path, model: SearchModel, meta: dict) -> Path:
+    """Save a (pre-trained) encoder and head as a ``model.init`` file."""
+    from mosab import io
+
+    st = {"encoder": model.encoder.state_dict(), "head": model.head.state_dict(), "meta": dict(meta)}
+    return io.atomic_write(Path(path), lambda p: torch.save(st, p))
+
+
+def load_init(model: SearchModel, path: str | Path) -> dict:
+    """Initialise ``model``'s encoder and head from a ``model.init`` file (written by
+    ``mosab bench predictor bench.predictor.save=<file>``); returns its metadata."""
+    path = Path(path).expanduser()
+    if not path.is_file():
+        raise ConfigError(f"model.init {str(path)!r} not found; write one with `mosab bench predictor preset=cpu "
+                          f"bench.predictor.save={path}` or set model.init=null")
+    st = load(path)
+    if not {"encoder", "head"} <= set(st) or model.head is None:
+        raise ConfigError(f"model.init {str(path)!r}: needs an encoder and a head (a file of bench.predictor.save) "
+                          f"and a model with a prediction head")
+    for name, module in (("encoder", model.encoder), ("head", model.head)):
+        have = {k: tuple(v.shape) for k, v in module.state_dict().items()}
+        got = {k: tuple(v.shape) for k, v in st[name].items()}
+        if have != got:
+            diff = sorted(set(have) ^ set(got)) + sorted(k for k in set(have) & set(got) if have[k] != got[k])
+            raise ConfigError(f"model.init {str(path)!r}: its {name} does not match the configured model "
+                              f"({', '.join(diff[:4])}); pre-train with the same preset and model settings")
+        module.load_state_dict(st[name])
+    return dict(st.get("meta", {}))

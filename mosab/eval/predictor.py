@@ -212,8 +212,15 @@ def run(cfg) -> dict:
                 "D_mapped_bearing": np.where(test.seen, test.goal_bin, majority)}
 
     t1 = time.perf_counter()
-    net = _Net(_new_model(cfg, train, num_bins, hist, cats)).to(memory_format=torch.channels_last)
+    model = _new_model(cfg, train, num_bins, hist, cats)
+    net = _Net(model).to(memory_format=torch.channels_last)
     train_supervised(net, train, epochs, float(p.lr), seed)
+    if p.get("save"):
+        from mosab.agents.checkpoint_io import write_init
+
+        write_init(p.save, model, {"behaviour": str(p.behaviour), "budget": str(p.budget), "epochs": epochs,
+                                   "pretrain_env_steps": out["train_env_steps"], "label": out["label"]})
+        out["saved"] = str(p.save)
     variants["A_scratch"] = _predict(net, test)
     out["A_train_top1"] = scores(_predict(net, train), train, num_bins)["top1"]
     t_a = time.perf_counter() - t1

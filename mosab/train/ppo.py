@@ -54,6 +54,10 @@ class Trainer:
         tc = self.task.task_cfg
         self.model: SearchModel = build_model(cfg, self.task.observe(), self.task.num_bins, tc.history,
                                               tc.num_categories)
+        if cfg.model.get("init"):  # a supervised pre-train of the encoder and head (a fresh run; resume overwrites)
+            from mosab.agents.checkpoint_io import load_init
+
+            load_init(self.model, cfg.model.init)
         self.modules = self.model.modules().to(self.device)
         if bool(t.channels_last):
             self.model.encoder.to(memory_format=torch.channels_last)
