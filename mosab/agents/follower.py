@@ -26,8 +26,7 @@ from numba import njit, prange
 
 from mosab.agents.base import parse_params
 from mosab.sim.batched import batched_kernel
-from mosab.sim.geodesic import descend
-from mosab.sim.kernels import segment_free
+from mosab.sim.geodesic import sight_carrot
 
 #: A linear command above this (normalised units) counts as "commanded forward".
 _FORWARD = 0.1
@@ -70,18 +69,8 @@ def carrot(fields, goal, trav, h, w_, origin, cell_m, pose, lookahead_m):
         if not (0 <= r < h[n] and 0 <= c < w_[n]) or not field[r, c] < math.inf:
             continue
         ok[n] = True
-        best_r, best_c, walked = r, c, 0.0
-        while field[r, c] > 0.0 and walked * cell_m < lookahead_m:
-            nr, nc, _ = descend(field, trav, n, h[n], w_[n], r, c, cell_m, 0.5 * cell_m)  # one step
-            if nr == r and nc == c:
-                break
-            walked += math.sqrt(float((nr - r) ** 2 + (nc - c) ** 2))
-            r, c = nr, nc
-            if walked > 1.5 and not segment_free(trav, n, h[n], w_[n], gx, gy, c + 0.5, r + 0.5):
-                break
-            best_r, best_c = r, c
-        xy[n, 0] = ox + (best_c + 0.5) * cell_m
-        xy[n, 1] = oy + (best_r + 0.5) * cell_m
+        x, y = sight_carrot(field, trav, n, h[n], w_[n], gx, gy, lookahead_m / cell_m, 1.0)
+        xy[n, 0], xy[n, 1] = ox + x * cell_m, oy + y * cell_m
     return xy, ok
 
 

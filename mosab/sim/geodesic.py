@@ -342,10 +342,13 @@ def waypoint(fields, goal, trav, h, w_, origin, cell_m, pose, lookahead_m=0.5):
 
 
 @njit(cache=True)
-def _sight_one(field, trav, n, hn, wn, gx, gy, tx, ty, horizon):
-    """:func:`sight_waypoint` for one env, in cell units: (x, y) of the waypoint."""
-    if segment_free(trav, n, hn, wn, gx, gy, tx, ty):
-        return tx, ty  # the target is in straight-line reach: its exact bearing
+def sight_carrot(field, trav, n, hn, wn, gx, gy, horizon, stride):
+    """Walk the grid path (steepest descent of ``field``) from the robot at (gx, gy)
+    (cell units) for up to ``horizon`` cells of path; returns the centre (x, y) of
+    the farthest path cell such that every path cell before it is in straight-line
+    reach of the robot.  Sight is checked every ``stride`` cells of path (each check
+    walks the whole line, so checking every cell costs O(L^2)); the first 1.5 cells
+    may be cut by the robot's own corner and are taken unchecked."""
     r, c = int(math.floor(gy)), int(math.floor(gx))
     best_x, best_y, walked, checked = c + 0.5, r + 0.5, 0.0, 0.0
     while field[r, c] > 0.0 and walked < horizon:
@@ -354,14 +357,13 @@ def _sight_one(field, trav, n, hn, wn, gx, gy, tx, ty, horizon):
             break
         walked += math.sqrt(float((nr - r) ** 2 + (nc - c) ** 2))
         r, c = nr, nc
-        # Sight is checked every _SIGHT_STRIDE cells of path (each check walks the whole
-        # line, so checking every cell costs O(L^2)); the first cell or so may be cut by
-        # the robot's own corner, so the checks start past it.
-        if walked < 1.5 or walked - checked < _SIGHT_STRIDE:
-            continue
-        if not segment_free(trav, n, hn, wn, gx, gy, c + 0.5, r + 0.5):
-            break
-        best_x, best_y, checked = c + 0.5, r + 0.5, walked
+        if walked > 1.5:
+            if walked - checked < stride:
+                continue
+            if not segment_free(trav, n, hn, wn, gx, gy, c + 0.5, r + 0.5):
+                break
+            checked = walked
+        best_x, best_y = c + 0.5, r + 0.5
     return best_x, best_y
 
 
@@ -389,7 +391,10 @@ def sight_waypoint(fields, goal, goal_xy, trav, h, w_, origin, cell_m, pose, hor
             continue
         tx = (goal_xy[n, goal[n], 0] - ox) / cell_m
         ty = (goal_xy[n, goal[n], 1] - oy) / cell_m
-        x, y = _sight_one(field, trav, n, h[n], w_[n], gx, gy, tx, ty, horizon_m / cell_m)
+        if segment_free(trav, n, h[n], w_[n], gx, gy, tx, ty):
+            x, y = tx, ty  # the target is in straight-line reach: its exact bearing
+        else:
+            x, y = sight_carrot(field, trav, n, h[n], w_[n], gx, gy, horizon_m / cell_m, _SIGHT_STRIDE)
         wp[n, 0], wp[n, 1] = ox + x * cell_m, oy + y * cell_m
     return wp
 
