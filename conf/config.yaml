@@ -141,6 +141,14 @@ report:                  # `mosab report <folders> [name=...]`, and after every 
   seed: 0                # the bootstrap's seed: the report is a pure function of the run folders
   trajectories: 4        # episodes in the trajectory grid (from eval.figures of each arm)
 
+export:                  # `mosab export checkpoint=<run dir or file>`: a standalone policy file for a robot
+  format: torch_export   # a torch.export ExportedProgram (.pt2): loads with plain torch, without mosab
+  out: null              # null: <run dir>/export/policy.pt2 (for a checkpoint file: <name>.pt2 next to it)
+  # The paper's real-robot knobs, recorded in the file's metadata (mosab.json):
+  action_scale: 0.55     # applied inside the program: its action output is what the robot gets
+  temperature: 0.1       # softmax temperature of the prediction, applied inside the program
+  inflate_m: 0.05        # obstacle inflation of the map the robot draws: recorded only (the caller's map)
+
 hydra:
   callbacks:
     report:

@@ -17,6 +17,7 @@ COMMANDS = {
     "eval": ("mosab.eval.evaluate:run", "evaluate an agent (`agent=sgolam|oracle|random` or `checkpoint=<run>`) on fixed episodes"),
     "bench": ("mosab.bench:run", "measure speed; `mosab bench world` ends with one JSON line"),
     "show": ("mosab.show:run", "draw pictures: `mosab show scene` (one scene), `mosab show world` (the world tour)"),
+    "export": ("mosab.export:run", "write a standalone inference file for a robot: `mosab export checkpoint=<run>`"),
     "report": ("mosab.report.build:run", "write reports/<name>/report.md from run folders: `mosab report <folder> ... [name=x]`"),
     "resume": (None, "continue a training run from its last checkpoint: `mosab resume <run_dir>`"),
     "list": (None, "list the registered components of every kind"),

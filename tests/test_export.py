@@ -1,0 +1,168 @@
+"""`mosab export`: a standalone torch.export program that acts like the learned agent."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_module
+from omegaconf import OmegaConf
+
+from conftest import run_mosab
+from mosab import export
+from mosab.agents import checkpoint_io
+from mosab.agents.learned import LearnedAgent
+from mosab.task.core import build_task
+from mosab.task.state import slots
+
+SCALE, TEMPERATURE = 0.55, 0.1
+INPUTS = ("coarse_map", "fine_map", "state")
+
+#: run in a fresh interpreter that imports torch and nothing of mosab, torchrl or tensordict
+LOAD_WITH_TORCH_ONLY = r"""
+import json, sys
+import numpy as np, torch
+program, inputs, outputs = sys.argv[1:]
+extra = {"mosab.json": ""}
+policy = torch.export.load(program, extra_files=extra).module()
+x = np.load(inputs)
+args = [torch.from_numpy(x[k]) for k in ("coarse_map", "fine_map", "state")]
+with torch.no_grad():
+    action, prediction = policy(*args)
+    one = policy(*(a[:1] for a in args))  # the batch dimension is dynamic, 1 included
+loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("mosab", "torchrl", "tensordict"))
+np.savez(outputs, action=action.numpy(), prediction=prediction.numpy(), action1=one[0].numpy(),
+         prediction1=one[1].numpy(), meta=json.dumps(json.loads(extra["mosab.json"])), loaded=json.dumps(loaded))
+"""
+
+
+def record(task, agent, steps: int = 6) -> dict:
+    """Prediction-only deployment with deterministic actions, as evaluation runs it:
+    each step's observation and the agent's (unscaled) action and prediction."""
+    agent.reset(task, np.arange(task.num_envs))
+    rows = []
+    for _ in range(steps):
+        obs = task.observe()
+        action, pred = agent.act(task, obs)
+        rows.append({**{k: obs[k] for k in INPUTS}, "action": action, "prediction": pred})
+        task.step(action * SCALE, pred)
+    return {k: [r[k] for r in rows] for k in rows[0]}
+
+
+def stacked(rec: dict) -> dict:
+    return {k: np.concatenate(rec[k]) for k in INPUTS}
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory) -> Path:
+    run_dir = tmp_path_factory.mktemp("export") / "smoke"
+    res = run_mosab("train", "preset=smoke", "eval.after_train=false", "train.eval_every=0",
+                    f"hydra.run.dir={run_dir}", timeout=900)
+    assert res.returncode == 0, res.stderr[-2000:]
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def exported(smoke_run) -> tuple[Path, dict]:
+    res = run_mosab("export", f"checkpoint={smoke_run}", f"hydra.run.dir={smoke_run.parent / 'export-job'}",
+                    timeout=900)
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = res.stdout.strip().splitlines()
+    return Path(lines[-2]), json.loads(lines[-1])
+
+
+def test_the_program_loads_with_torch_alone_and_acts_like_the_learned_agent(smoke_run, exported, tmp_path):
+    program, summary = exported
+    assert program == smoke_run / "export" / "policy.pt2" and summary["out"] == str(program)
+    st = checkpoint_io.load(checkpoint_io.resolve(smoke_run))
+    cfg = checkpoint_io.config(st)
+    assert not cfg.train.bf16  # the program is float32; a bf16 agent would differ by bf16 rounding
+    task = build_task(cfg, num_envs=4, seed=7)
+    agent = LearnedAgent(checkpoint_io.load_model(st, task), deterministic=True,
+                         temperature=TEMPERATURE * float(cfg.model.head.temperature))
+    rec = record(task, agent)
+    # the contract the program documents: the direction slot carries the previous prediction
+    d = slots(task.num_bins, cfg.task.history, cfg.task.num_categories)["direction"]
+    for t in range(1, len(rec["state"])):
+        np.testing.assert_allclose(rec["state"][t][:, d], rec["prediction"][t - 1], atol=1e-6)
+
+    np.savez(tmp_path / "in.npz", **stacked(rec))
+    res = subprocess.run([sys.executable, "-I", "-c", LOAD_WITH_TORCH_ONLY, str(program), str(tmp_path / "in.npz"),
+                          str(tmp_path / "out.npz")], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = np.load(tmp_path / "out.npz")
+    assert json.loads(str(out["loaded"])) == []
+    want_action = np.concatenate(rec["action"]) * SCALE
+    want_pred = np.concatenate(rec["prediction"])
+    assert out["action"].dtype == np.float32 and out["action"].shape == want_action.shape == (24, 2)
+    np.testing.assert_allclose(out["action"], want_action, atol=1e-5)
+    np.testing.assert_allclose(out["prediction"], want_pred, atol=1e-5)
+    np.testing.assert_allclose(out["action1"], want_action[:1], atol=1e-5)
+    np.testing.assert_allclose(out["prediction1"], want_pred[:1], atol=1e-5)
+    assert np.abs(out["action"]).max() <= SCALE + 1e-6
+    assert json.loads(str(out["meta"]))["action_scale"] == SCALE
+
+
+def test_the_metadata_holds_the_knobs_crops_and_state_layout(smoke_run, exported):
+    program, summary = exported
+    extra = {export.META_FILE: ""}
+    torch.export.load(program, extra_files=extra)
+    meta = json.loads(extra[export.META_FILE])
+    cfg = checkpoint_io.config(checkpoint_io.load(checkpoint_io.resolve(smoke_run)))
+    assert (meta["action_scale"], meta["temperature"], meta["inflate_m"]) == (0.55, 0.1, 0.05)
+    assert {k: summary[k] for k in ("action_scale", "temperature", "inflate_m")} == \
+        {"action_scale": 0.55, "temperature": 0.1, "inflate_m": 0.05}
+    assert {k: meta["obs"][k] for k in ("coarse_px", "coarse_m", "fine_px", "fine_m")} == \
+        {k: cfg.obs[k] for k in ("coarse_px", "coarse_m", "fine_px", "fine_m")}
+    sl = slots(12, cfg.task.history, cfg.task.num_categories)
+    assert meta["state"]["slots"] == {k: [v.start, v.stop] for k, v in sl.items()}
+    assert meta["state"]["dim"] == sl["goal"].stop == summary["state_dim"]
+    assert meta["num_bins"] == 12 and meta["has_head"] is True and meta["mosab_version"]
+    assert meta["checkpoint"] == str((smoke_run / "checkpoints" / "latest.pt").resolve())
+
+
+def test_an_unknown_format_or_a_missing_checkpoint_is_a_one_line_error(smoke_run, tmp_path):
+    res = run_mosab("export", f"checkpoint={smoke_run}", "export.format=tflite", f"hydra.run.dir={tmp_path / 'a'}")
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines()[-1] == \
+        "mosab: error: export.format='tflite' is not supported; use export.format=torch_export"
+    res = run_mosab("export", f"checkpoint={tmp_path / 'nowhere'}", f"hydra.run.dir={tmp_path / 'b'}")
+    assert res.returncode == 2 and "does not exist" in res.stderr and "checkpoint=" in res.stderr
+
+
+@pytest.mark.parametrize("overrides", [("action=diffdrive_tanh",), ("+ablation=discrete_actions",),
+                                       ("+ablation=map_only",), ("+ablation=goal_prediction",),
+                                       ("encoder=paper", "obs.coarse_px=40", "obs.fine_px=40")],
+                         ids=lambda o: " ".join(o))
+def test_every_action_parametrisation_and_head_exports_like_the_agent(tmp_path, overrides):
+    """Untrained models of the other components, through a checkpoint file: the
+    program's action is the agent's deterministic one, the map-only prediction uniform."""
+    with initialize_config_module("mosab.conf", version_base="1.3"):
+        cfg = compose("config", overrides=["command=export", "preset=smoke", "world.num_envs=2", *overrides])
+    task = build_task(cfg)
+    from mosab.agents.policy import build_model
+
+    model = build_model(cfg, task.observe(), task.num_bins, cfg.task.history, cfg.task.num_categories)
+    last = [m for m in model.actor.modules() if isinstance(m, torch.nn.Linear)][-1]
+    last.weight.data.mul_(300.0)  # init's 0.01 gain gives ~0 actions: make them reach the squashing/clipping
+    ck = tmp_path / "ck.pt"
+    torch.save({"config": OmegaConf.to_container(cfg, resolve=True), "model": model.modules().state_dict()}, ck)
+    job = OmegaConf.merge(cfg, {"checkpoint": str(ck)})
+    summary = export.export(job)
+    assert summary["out"] == str(tmp_path / "ck.pt2")
+    st = checkpoint_io.load(ck)
+    agent = LearnedAgent(checkpoint_io.load_model(st, task), temperature=TEMPERATURE)
+    rec = record(task, agent, steps=3)
+    policy = torch.export.load(summary["out"]).module()
+    with torch.no_grad():
+        action, pred = policy(*(torch.from_numpy(v) for v in stacked(rec).values()))
+    np.testing.assert_allclose(action.numpy(), np.concatenate(rec["action"]) * SCALE, atol=1e-5)
+    assert np.abs(action.numpy()).max() > 0.9 * SCALE
+    if rec["prediction"][0] is None:
+        np.testing.assert_allclose(pred.numpy(), 1 / 12)
+    else:
+        np.testing.assert_allclose(pred.numpy(), np.concatenate(rec["prediction"]), atol=1e-5)
