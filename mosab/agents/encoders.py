@@ -59,6 +59,60 @@ def nature_cnn(size_px: int, out_dim: int, **_) -> nn.Module:
     return _Scaled(trunk, size_px, out_dim)
 
 
+class SpatialSoftmax(nn.Module):
+    """Keypoints of a feature map (Levine et al., 2016): per channel, the expected
+    (x, y) under a softmax over positions, in [-1, 1] with (0, 0) at the crop
+    centre (the robot), plus the channel's peak logit (is anything there?).  The
+    position of a thing in the heading-up crop is its bearing, kept exactly rather
+    than learned through a flattening linear layer."""
+
+    def __init__(self, channels: int, keypoints: int):
+        super().__init__()
+        self.proj = nn.Conv2d(channels, keypoints, 1)
+        self.out_dim = 3 * keypoints
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        logits = self.proj(x).float()
+        b, k, h, w = logits.shape
+        flat = logits.flatten(2)
+        p = torch.softmax(flat, -1).view(b, k, h, w)
+        ys = torch.linspace(-1.0, 1.0, h, device=x.device)
+        xs = torch.linspace(-1.0, 1.0, w, device=x.device)
+        ex, ey = (p.sum(2) * xs).sum(-1), (p.sum(3) * ys).sum(-1)
+        return torch.cat([ex, ey, flat.amax(-1)], -1)
+
+
+class _Keypointed(nn.Module):
+    """A NatureCNN whose first conv also feeds :class:`SpatialSoftmax` keypoints;
+    features = [linear + ReLU of the flattened trunk, keypoints]."""
+
+    def __init__(self, size_px: int, out_dim: int, keypoints: int):
+        super().__init__()
+        self.conv1 = nn.Sequential(nn.Conv2d(3, 32, 8, 4), nn.ReLU())
+        self.rest = nn.Sequential(nn.Conv2d(32, 64, 4, 2), nn.ReLU(), nn.Conv2d(64, 64, 3, 1), nn.ReLU())
+        self.keypoints = SpatialSoftmax(32, keypoints)
+        with torch.no_grad():
+            flat = self.rest(self.conv1(torch.zeros(1, 3, size_px, size_px))).flatten(1).shape[1]
+        self.fc = nn.Sequential(nn.Linear(flat, out_dim - self.keypoints.out_dim), nn.ReLU())
+        self.out_dim = out_dim
+
+    def forward(self, img: torch.Tensor) -> torch.Tensor:
+        x = scale_maps(img) if img.dtype == torch.uint8 else img
+        h = self.conv1(x)
+        return torch.cat([self.fc(self.rest(h).flatten(1)).float(), self.keypoints(h)], -1)
+
+
+@register("encoder", "nature_keypoints")
+def nature_keypoints(size_px: int, out_dim: int, keypoints: int = 8, **_) -> nn.Module:
+    """NatureCNN plus spatial-softmax keypoints of its first conv (an encoder that keeps
+    the spatial layout): 3 x ``keypoints`` of the ``out_dim`` features are positions."""
+    if size_px < 36:
+        raise ConfigError(f"nature_keypoints needs crops >= 36 px, got {size_px} (use encoder small_cnn)")
+    if not (1 <= keypoints and 3 * keypoints < out_dim):
+        raise ConfigError(f"nature_keypoints: 3 x keypoints must be below out_dim={out_dim}, got {keypoints}")
+    return _Keypointed(size_px, out_dim, keypoints)
+
+
 @register("encoder", "small_cnn")
 def small_cnn(size_px: int, out_dim: int, channels: int = 32, **_) -> nn.Module:
     """A fast CNN for 2 CPU cores: a 4x4 stride-4 patch conv, then a 3x3 stride-2 conv."""

@@ -152,7 +152,10 @@ def _protocol(arms, blocks, reference) -> list[str]:
         out.append(f"- Scenes: `{source}`. No evaluation blocks in these runs (`eval.after_train=false` or "
                    "unfinished runs): training curves only.")
     else:
-        out.append(f"- Scenes: `{source}`; " + "; ".join(f"{b} = split `{splits.get(b, b)}`" for b in blocks) + ".")
+        split = lambda b: r.eval_summaries.get(b, {}).get("split") or splits.get(b, b)  # noqa: E731
+        sampled = [b for b in blocks if r.eval_summaries.get(b, {}).get("stochastic")]
+        out.append(f"- Scenes: `{source}`; " + "; ".join(f"{b} = split `{split(b)}`" for b in blocks) + "."
+                   + (f" Learned agents sample their actions in {', '.join(sampled)}." if sampled else ""))
     eps = {b: len(r.evals[b]) for b in blocks if b in r.evals}
     if eps:
         out.append(f"- Episodes per block: {', '.join(f'{b} {n}' for b, n in eps.items())} (the same for every arm, "
