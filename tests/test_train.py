@@ -31,6 +31,7 @@ COMPONENT_RUNS = [
     ("grad_stop=pred_episodes",), ("grad_stop=always",),
     ("encoder=nature", "obs.coarse_px=40", "obs.fine_px=40"),
     ("encoder=paper", "obs.coarse_px=40", "obs.fine_px=40", "world.num_envs=2"),
+    ("encoder=keypoints", "obs.coarse_px=40", "obs.fine_px=40"),
     ("model.fusion=early",),
 ]
 
@@ -92,7 +93,24 @@ def test_all_registered_components_are_covered():
             default = {"head": "waypoint_bins", "action": "diffdrive_gaussian", "curriculum": "paper",
                        "grad_stop": "none"}[kind]
             assert name == default or f"{group}={name}" in covered, (kind, name)
-    assert set(registry.names("encoder")) == {"nature_cnn", "small_cnn", "resnet18"}
+    assert set(registry.names("encoder")) == {"nature_cnn", "small_cnn", "resnet18", "nature_keypoints"}
+
+
+def test_spatial_softmax_keypoints_find_a_bright_spot():
+    """One hot spot in a feature map: the keypoint lies on it, in [-1, 1] crop coordinates."""
+    from mosab.agents.encoders import SpatialSoftmax
+
+    kp = SpatialSoftmax(1, 1)
+    with torch.no_grad():
+        kp.proj.weight.fill_(50.0)
+        kp.proj.bias.zero_()
+    x = torch.zeros(2, 1, 9, 9)
+    x[0, 0, 2, 6] = 1.0  # row 2 (y = -0.5), column 6 (x = +0.5)
+    x[1, 0, 4, 4] = 1.0  # the centre: the robot
+    out = kp(x)
+    assert out.shape == (2, 3)
+    torch.testing.assert_close(out[:, :2], torch.tensor([[0.5, -0.5], [0.0, 0.0]]), atol=1e-3, rtol=0)
+    assert (out[:, 2] == 50.0).all()  # the peak logit says something is there
 
 
 def test_every_ablation_composes_and_trains(tmp_path):
