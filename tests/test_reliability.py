@@ -233,7 +233,7 @@ BAD_INPUT = {
                           "unknown curriculum 'nope'; registered curriculums: constant"),
     "unknown ablation": (["train", "+ablation=nope"],
                          "Could not find 'ablation/nope'; Available options in 'ablation': "),
-    "unknown group option": (["train", "encoder=nope"], "Available options in 'encoder': nature, paper, small"),
+    "unknown group option": (["train", "encoder=nope"], "Available options in 'encoder': keypoints, nature, paper, small"),
     "not a key": (["train", "num_steps=5"], "Could not override 'num_steps'"),
     "wrong type": (["train", "train.lr=fast"], "train.lr must be a number (default 0.0001), got 'fast'"),
     "wrong kind of node": (["train", "world.robot=3"], "world.robot must be a mapping, got 3"),
