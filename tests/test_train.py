@@ -114,6 +114,11 @@ def test_spatial_softmax_keypoints_find_a_bright_spot():
 
 
 def test_every_ablation_composes_and_trains(tmp_path):
+    from mosab.agents.checkpoint_io import write_init
+
+    # `pretrained` starts from model.init=pretrained/cpu.pt (relative to the cwd): a smoke-sized one here
+    (tmp_path / "pretrained").mkdir()
+    write_init(tmp_path / "pretrained" / "cpu.pt", trainer(tmp_path / "init").model, {"made_by": "this test"})
     res = run_mosab("-m", "+ablation=glob(*)", "preset=smoke", "train.total_steps=128", "train.eval_every=0",
                     f"hydra.sweep.dir={tmp_path}/sweep", cwd=tmp_path, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
