@@ -96,6 +96,7 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   gamma: 0.99
   gae_lambda: 0.95
   reward_scale: 1.0
+  head_mirror: false     # the head also learns from each minibatch mirrored left-right (mosab/agents/mirror.py; +ablation=head_mirror)
   bf16: true             # bf16 autocast for the encoders (CPU AMX / GPU)
   channels_last: true
   fused_adam: true
@@ -122,6 +123,9 @@ bench:
     epochs: null         # supervised epochs (null: the budget's)
     lr: 5.0e-4           # Adam, for variants A and B
     save: null           # a file: variant A's encoder + head, for `model.init=<file>` (+ablation=pretrained)
+    augment: none        # none | mirror: A (and B) also learn from samples mirrored left-right
+    train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
+    cache: null          # a folder: keep the datasets there and read them back when nothing that makes them changed
 
 show:
   out: reports/world     # `mosab show world` writes its pictures and page here

@@ -21,16 +21,20 @@ A ~ D: the network cannot represent the label.
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import torch
 from omegaconf import OmegaConf, open_dict
 
 from mosab.errors import ConfigError
+from mosab.io import atomic_write
 
 BUDGETS = {  # env steps per env (train, test), sample stride, epochs
     "tiny": (48, 24, 2, 1),
@@ -38,6 +42,7 @@ BUDGETS = {  # env steps per env (train, test), sample stride, epochs
     "large": (27000, 3000, 2, 8),
 }
 BEHAVIOURS = ("sgolam", "oracle", "random", "checkpoint")
+AUGMENTS = ("none", "mirror")
 
 
 @dataclass
@@ -71,13 +76,35 @@ def _behaviour(cfg, task, name: str, seed: int):
 
 def collect(cfg, split: str, steps: int, stride: int, seed: int) -> Dataset:
     """Roll the behaviour for ``steps`` steps of every env on ``split``, keeping every
-    ``stride``-th step's observation; finished episodes restart at once."""
-    from mosab.task.core import build_task
-
+    ``stride``-th step's observation; finished episodes restart at once.  With
+    ``bench.predictor.cache=<dir>`` a dataset is kept there, keyed by everything
+    that makes it, and read back instead of rolled again."""
     p = cfg.bench.predictor
     ev = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     with open_dict(ev):
         ev.scenes.split = split
+        if split == "train" and p.get("train_scenes") is not None:
+            ev.scenes.num_scenes = int(p.train_scenes)
+    if not p.get("cache"):
+        return _rollouts(ev, steps, stride, seed)
+    key = {k: ev.get(k) for k in ("scenes", "world", "task", "obs", "checkpoint")}
+    key.update(behaviour=str(p.behaviour), action_noise=float(p.action_noise), steps=steps, stride=stride, seed=seed,
+               model=ev.model if str(p.behaviour) == "checkpoint" else None)
+    digest = hashlib.sha1(json.dumps(OmegaConf.to_container(OmegaConf.create(key)), sort_keys=True,
+                                     default=str).encode()).hexdigest()[:16]
+    path = Path(str(p.cache)) / f"{split}-{digest}.npz"
+    if path.is_file():
+        with np.load(path) as z:
+            return Dataset(**{f.name: z[f.name] for f in fields(Dataset)})
+    data = _rollouts(ev, steps, stride, seed)
+    atomic_write(path, lambda tmp: np.savez(str(tmp), **{f.name: getattr(data, f.name) for f in fields(Dataset)}))
+    return data
+
+
+def _rollouts(ev, steps: int, stride: int, seed: int) -> Dataset:
+    from mosab.task.core import build_task
+
+    p = ev.bench.predictor
     task = build_task(ev, seed=seed)
     agent = _behaviour(ev, task, str(p.behaviour), seed)
     rng = np.random.default_rng(seed)
@@ -151,8 +178,13 @@ def _predict(net, data: Dataset, features_only: bool = False) -> np.ndarray:
     return torch.cat(out).float().numpy() if features_only else torch.cat(out).numpy()
 
 
-def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None) -> float:
-    """Cross-entropy on the labels (``params``: what to train, default all)."""
+def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None,
+                     mirror: tuple[int, int, int] | None = None) -> float:
+    """Cross-entropy on the labels (``params``: what to train, default all).  With
+    ``mirror=(num_bins, history, num_categories)`` each sample is mirrored
+    left-right with probability 1/2 (:mod:`mosab.agents.mirror`)."""
+    from mosab.agents import mirror as mir
+
     gen = torch.Generator().manual_seed(seed)
     opt = torch.optim.Adam(list(params if params is not None else net.parameters()), lr=lr)
     net.train()
@@ -160,6 +192,12 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
     for _ in range(epochs):
         order = torch.randperm(len(data), generator=gen).numpy()
         for coarse, fine, state, label in _batches(data, order, 256):
+            if mirror is not None:
+                flip = torch.rand(len(label), generator=gen) < 0.5
+                coarse = torch.where(flip[:, None, None, None], mir.mirror_maps(coarse), coarse)
+                fine = torch.where(flip[:, None, None, None], mir.mirror_maps(fine), fine)
+                state = torch.where(flip[:, None], mir.mirror_state(state, *mirror), state)
+                label = torch.where(flip, mir.mirror_label(label, mirror[0]), label)
             with torch.autocast("cpu", dtype=torch.bfloat16):
                 logits = net(coarse, fine, state)
             loss = torch.nn.functional.cross_entropy(logits.float(), label)
@@ -188,6 +226,9 @@ def run(cfg) -> dict:
         raise ConfigError(f"bench.predictor.behaviour must be one of {', '.join(BEHAVIOURS)}, got {p.behaviour!r}")
     if str(p.budget) not in BUDGETS:
         raise ConfigError(f"bench.predictor.budget must be one of {', '.join(BUDGETS)}, got {p.budget!r}")
+    augment = str(p.get("augment", "none"))
+    if augment not in AUGMENTS:
+        raise ConfigError(f"bench.predictor.augment must be one of {', '.join(AUGMENTS)}, got {augment!r}")
     if cfg.model.head.name != "waypoint_bins":
         raise ConfigError(f"bench predictor scores the 12-bin label: needs head=waypoint_bins, got {cfg.model.head.name}")
     set_threads(int(cfg.train.threads))
@@ -205,7 +246,9 @@ def run(cfg) -> dict:
                  "label": str(cfg.world.geodesic.label), "train_samples": len(train), "test_samples": len(test),
                  "train_target_mapped_frac": round(float(train.seen.mean()), 4),
                  "test_target_mapped_frac": round(float(test.seen.mean()), 4),
-                 "train_env_steps": train_steps * int(cfg.world.num_envs), "epochs": epochs}
+                 "train_env_steps": train_steps * int(cfg.world.num_envs), "epochs": epochs,
+                 "augment": str(p.get("augment", "none")),
+                 "train_scenes": int(p.train_scenes if p.get("train_scenes") is not None else cfg.scenes.num_scenes)}
 
     majority = int(np.bincount(train.label, minlength=num_bins).argmax())
     variants = {"D_majority": np.full(len(test), majority),
@@ -214,7 +257,8 @@ def run(cfg) -> dict:
     t1 = time.perf_counter()
     model = _new_model(cfg, train, num_bins, hist, cats)
     net = _Net(model).to(memory_format=torch.channels_last)
-    train_supervised(net, train, epochs, float(p.lr), seed)
+    mirror = (num_bins, hist, cats) if augment == "mirror" else None
+    train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror)
     if p.get("save"):
         from mosab.agents.checkpoint_io import write_init
 
@@ -239,7 +283,7 @@ def run(cfg) -> dict:
         ck_net.head = fresh
         for q in ck_net.encoder.parameters():
             q.requires_grad_(False)
-        train_supervised(ck_net, train, epochs, float(p.lr), seed, params=fresh.parameters())
+        train_supervised(ck_net, train, epochs, float(p.lr), seed, params=fresh.parameters(), mirror=mirror)
         variants["B_frozen_encoder"] = _predict(ck_net, test)
         out["checkpoint"] = str(cfg.checkpoint)
 

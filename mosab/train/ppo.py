@@ -24,6 +24,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 from mosab import io, runinfo
 from mosab.agents.actions import LOG_PROB, POLICY_ACTION
 from mosab.agents.encoders import scale_maps
+from mosab.agents.mirror import mirror_batch
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.progress import Progress
@@ -69,6 +70,7 @@ class Trainer:
         fused = bool(t.fused_adam) and all(p.is_floating_point() for p in params)
         self.optim = torch.optim.Adam(params, lr=float(t.lr), eps=float(t.adam_eps), fused=fused)
         self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
+        self.head_mirror = bool(t.get("head_mirror", False)) and self.model.head is not None
         self.env_steps, self.updates = 0, 0
         self.best_score = -math.inf
         self.metrics = CsvLog(run_dir / "metrics.csv")
@@ -156,6 +158,8 @@ class Trainer:
                     head_feat = self.grad_stop(feat, mb["pred_episode"])
                     out = m.head(m.head_input(head_feat, mb["state"])).float()
                     l_pred = m.head.loss(out, mb).mean()
+                    if self.head_mirror:  # the same samples mirrored left-right, for the head alone
+                        l_pred = 0.5 * (l_pred + self._mirrored_head_loss(mb))
                     loss = loss + self.head_weight * l_pred
                     sums["loss_pred"] = sums.get("loss_pred", 0.0) + float(l_pred.detach())
                 if not torch.isfinite(loss):
@@ -169,6 +173,16 @@ class Trainer:
                         sums[k] = sums.get(k, 0.0) + float(lv[k].detach())
                 count += 1
         return {k: v / max(count, 1) for k, v in sums.items()}
+
+    def _mirrored_head_loss(self, mb: TensorDict) -> torch.Tensor:
+        """The head's loss on the minibatch mirrored (:mod:`mosab.agents.mirror`);
+        its gradient reaches the encoder as the head's own does."""
+        m, tc = self.model, self.task.task_cfg
+        mir = mirror_batch(mb, m.num_bins, tc.history, tc.num_categories)
+        with self._autocast():
+            m.encoder(mir)
+        feat = self.grad_stop(mir["map_feat"].float(), mir["pred_episode"])
+        return m.head.loss(m.head(m.head_input(feat, mir["state"])).float(), mir).mean()
 
     def _scaled_maps(self, td: TensorDict) -> TensorDict:
         """The batch's map crops as the encoders compute on them (bf16 when autocast
