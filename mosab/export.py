@@ -55,6 +55,7 @@ class DeployedPolicy(nn.Module):
     def __init__(self, model, temperature: float, action_scale: float):
         super().__init__()
         self.encoder, self.actor, self.head = model.encoder, model.actor, model.head
+        self.head_encoder = model.head_encoder  # None: the head reads the shared features
         self.to_env = model.action.to_env  # a plain function of the parametrisation, no parameters
         self.register_buffer("head_index", model.head_index.clone(), persistent=False)
         self.num_bins, self.temperature, self.action_scale = model.num_bins, temperature, action_scale
@@ -78,6 +79,9 @@ class DeployedPolicy(nn.Module):
         action = self.to_env(td[POLICY_ACTION]).clamp(-1, 1).float() * self.action_scale
         if self.head is None:  # map-only: no prediction, so the uniform distribution
             return action, state.new_full((state.shape[0], self.num_bins), 1.0 / self.num_bins)
+        if self.head_encoder is not None:
+            self.head_encoder(td)
+            map_feat = td["head_feat"].float()
         out = self.head(torch.cat([map_feat, state[:, self.head_index]], -1)).float()
         return action, self.head.distribution(out, self.temperature).float()
 

@@ -136,6 +136,7 @@ def test_an_unknown_format_or_a_missing_checkpoint_is_a_one_line_error(smoke_run
 
 @pytest.mark.parametrize("overrides", [("action=diffdrive_tanh",), ("+ablation=discrete_actions",),
                                        ("+ablation=map_only",), ("+ablation=goal_prediction",),
+                                       ("+ablation=head_own_encoder",),
                                        ("encoder=paper", "obs.coarse_px=40", "obs.fine_px=40")],
                          ids=lambda o: " ".join(o))
 def test_every_action_parametrisation_and_head_exports_like_the_agent(tmp_path, overrides):

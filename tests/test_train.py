@@ -200,6 +200,28 @@ def test_a_detached_critic_leaves_the_encoder_to_the_actor_and_the_head(tmp_path
     assert enc > 0.0 and critic > 0.0
 
 
+def test_a_head_with_its_own_encoder_is_trained_by_the_prediction_loss_alone(tmp_path):
+    from tensordict import TensorDict
+
+    tr = trainer(tmp_path, "+ablation=head_own_encoder", "train.bf16=false")
+    m = tr.model
+    obs = tr.task.observe()
+    grads = lambda mod: float(sum(p.grad.abs().sum() for p in mod.parameters() if p.grad is not None))
+    for loss, trained, untouched in (("policy", m.encoder, m.head_encoder), ("head", m.head_encoder, m.encoder)):
+        td = TensorDict({k: torch.from_numpy(np.ascontiguousarray(obs[k])) for k in ("coarse_map", "fine_map", "state")},
+                        batch_size=[tr.task.num_envs])
+        tr.optim.zero_grad(set_to_none=True)
+        m.encode(td)
+        if loss == "policy":
+            m.actor(td)
+            m.critic(td)
+            (td["loc"].sum() + td["state_value"].sum()).backward()
+        else:
+            m.head(m.head_input(m.head_feat(td), td["state"])).logsumexp(-1).sum().backward()
+        assert grads(trained) > 0 and grads(untouched) == 0, loss
+    assert not torch.equal(td["head_feat"], td["map_feat"])  # two encoders, two inits
+
+
 def _head_reads(tr, slot: str) -> bool:
     state = torch.from_numpy(tr.task.observe()["state"])
     feat = torch.randn(state.shape[0], tr.model.encoder.module.out_dim)

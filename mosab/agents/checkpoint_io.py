@@ -90,7 +90,8 @@ def write_init(path: str | Path, model: SearchModel, meta: dict) -> Path:
     """Save a (pre-trained) encoder and head as a ``model.init`` file."""
     from mosab import io
 
-    st = {"encoder": model.encoder.state_dict(), "head": model.head.state_dict(), "meta": dict(meta)}
+    encoder = model.head_encoder if model.head_encoder is not None else model.encoder  # the head's
+    st = {"encoder": encoder.state_dict(), "head": model.head.state_dict(), "meta": dict(meta)}
     return io.atomic_write(Path(path), lambda p: torch.save(st, p))
 
 
@@ -105,7 +106,10 @@ def load_init(model: SearchModel, path: str | Path) -> dict:
     if not {"encoder", "head"} <= set(st) or model.head is None:
         raise ConfigError(f"model.init {str(path)!r}: needs an encoder and a head (a file of bench.predictor.save) "
                           f"and a model with a prediction head")
-    for name, module in (("encoder", model.encoder), ("head", model.head)):
+    targets = [("encoder", model.encoder), ("head", model.head)]
+    if model.head_encoder is not None:  # the pre-train starts both encoders
+        targets.append(("encoder", model.head_encoder))
+    for name, module in targets:
         have = {k: tuple(v.shape) for k, v in module.state_dict().items()}
         got = {k: tuple(v.shape) for k, v in st[name].items()}
         if have != got:

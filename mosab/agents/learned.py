@@ -41,14 +41,13 @@ class LearnedAgent:
                         batch_size=[task.num_envs]).to(device)
         kind = ExplorationType.DETERMINISTIC if self.deterministic else ExplorationType.RANDOM
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=self.bf16):
-            m.encoder(td)
-        td["map_feat"] = td["map_feat"].float()
+            m.encode(td)
         with set_exploration_type(kind):
             m.actor(td)
         action = m.action.to_env(td[POLICY_ACTION]).clamp(-1, 1).cpu().numpy()
         pred = None
         if m.head is not None:
-            out = m.head(m.head_input(td["map_feat"], td["state"])).float()
+            out = m.head(m.head_input(m.head_feat(td), td["state"])).float()
             pred = m.head.distribution(out, self.temperature).cpu().numpy()
         return action.astype(np.float64), pred
 

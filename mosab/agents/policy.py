@@ -61,12 +61,28 @@ class SearchModel:
     action: object  # the action parametrisation (to_env)
     head_index: torch.Tensor  # state columns the head may read
     num_bins: int
+    head_encoder: TensorDictModule | None = None  # coarse_map, fine_map -> head_feat (model.head.encoder=own)
 
     def modules(self) -> nn.ModuleDict:
         mods = {"encoder": self.encoder, "actor": self.actor, "critic": self.critic}
         if self.head is not None:
             mods["head"] = self.head
+        if self.head_encoder is not None:
+            mods["head_encoder"] = self.head_encoder
         return nn.ModuleDict(mods)
+
+    def encode(self, td) -> None:
+        """Write ``map_feat`` (and, with its own encoder, the head's ``head_feat``) into
+        ``td``, computed in the caller's autocast, stored as float32."""
+        self.encoder(td)
+        td["map_feat"] = td["map_feat"].float()
+        if self.head_encoder is not None:
+            self.head_encoder(td)
+            td["head_feat"] = td["head_feat"].float()
+
+    def head_feat(self, td) -> torch.Tensor:
+        """The map features the head reads: its own encoder's, else the shared ones."""
+        return td["map_feat"] if self.head_encoder is None else td["head_feat"]
 
     def head_input(self, map_feat: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         return torch.cat([map_feat, state[:, self.head_index]], -1)
@@ -86,7 +102,16 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     head_cls = get("head", m.head.name)
     head_index = torch.cat([torch.arange(sl[k].start, sl[k].stop) for k in _head_slots(m.head)])
     head = head_cls(in_dim=map_encoder.out_dim + len(head_index), num_bins=num_bins,
-                    **{k: v for k, v in m.head.items() if k not in ("name", "weight", "temperature", "state_slots")})
+                    **{k: v for k, v in m.head.items()
+                       if k not in ("name", "weight", "temperature", "state_slots", "encoder")})
+    head_encoder = None
+    which = str(m.head.get("encoder", "shared"))
+    if which not in ("shared", "own"):
+        raise ConfigError(f"model.head.encoder must be 'shared' or 'own', got {which!r}")
+    if which == "own" and head is not None:  # same architecture, trained by the prediction loss alone
+        head_encoder = TensorDictModule(MapEncoder(_encoder(enc_cfg.coarse, obs["coarse_map"].shape[-1], 256),
+                                                   _encoder(enc_cfg.fine, obs["fine_map"].shape[-1], 128)),
+                                        ["coarse_map", "fine_map"], ["head_feat"])
     direction = sl["direction"] if head is None else None
     body = lambda: FusionBody(map_encoder.out_dim, state_dim, direction, m.hidden, m.fusion, m.map_proj)
     action = get("action", m.action.name)(**{k: v for k, v in m.action.items() if k != "name"})
@@ -95,7 +120,7 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
                            in_keys=["map_feat", "state"])
     _init(actor, critic)
     encoder = TensorDictModule(map_encoder, ["coarse_map", "fine_map"], ["map_feat"])
-    return SearchModel(encoder, actor, critic, head, action, head_index, num_bins)
+    return SearchModel(encoder, actor, critic, head, action, head_index, num_bins, head_encoder)
 
 
 def _head_slots(head_cfg) -> tuple[str, ...]:

@@ -150,7 +150,8 @@ class _Net(torch.nn.Module):
 
     def __init__(self, model):
         super().__init__()
-        self.encoder, self.head = model.encoder.module, model.head
+        enc = model.head_encoder if model.head_encoder is not None else model.encoder  # what the head reads
+        self.encoder, self.head = enc.module, model.head
         self.register_buffer("head_index", model.head_index, persistent=False)
 
     def features(self, coarse, fine):

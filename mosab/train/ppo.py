@@ -61,7 +61,9 @@ class Trainer:
             load_init(self.model, cfg.model.init)
         self.modules = self.model.modules().to(self.device)
         if bool(t.channels_last):
-            self.model.encoder.to(memory_format=torch.channels_last)
+            for enc in (self.model.encoder, self.model.head_encoder):
+                if enc is not None:
+                    enc.to(memory_format=torch.channels_last)
         self.loss = ClipPPOLoss(self.model.actor, self.model.critic, clip_epsilon=float(t.clip),
                                 entropy_coeff=float(t.entropy), critic_coeff=float(t.value_coef),
                                 loss_critic_type="l2", normalize_advantage=True)
@@ -88,12 +90,11 @@ class Trainer:
         ``action`` and the ``prediction`` passed back to the env."""
         m = self.model
         with self._autocast():
-            m.encoder(td)
-        td["map_feat"] = td["map_feat"].float()
+            m.encode(td)
         m.actor(td)
         m.critic(td)
         if m.head is not None:
-            out = m.head(m.head_input(td["map_feat"], td["state"]))
+            out = m.head(m.head_input(m.head_feat(td), td["state"]))
             td["prediction"] = m.head.distribution(out.float(), temperature)
             td["pred_correct"] = m.head.accuracy(out.float(), td)
         td["action"] = m.action.to_env(td[POLICY_ACTION])
@@ -155,8 +156,7 @@ class Trainer:
                 lv = self.loss(mb)
                 loss = sum(lv[k] for k in LOSS_KEYS)
                 if m.head is not None:
-                    head_feat = self.grad_stop(feat, mb["pred_episode"])
-                    out = m.head(m.head_input(head_feat, mb["state"])).float()
+                    out = m.head(m.head_input(self._head_feat(mb, feat), mb["state"])).float()
                     l_pred = m.head.loss(out, mb).mean()
                     if self.head_mirror:  # the same samples mirrored left-right, for the head alone
                         l_pred = 0.5 * (l_pred + self._mirrored_head_loss(mb))
@@ -179,10 +179,21 @@ class Trainer:
         its gradient reaches the encoder as the head's own does."""
         m, tc = self.model, self.task.task_cfg
         mir = mirror_batch(mb, m.num_bins, tc.history, tc.num_categories)
-        with self._autocast():
-            m.encoder(mir)
-        feat = self.grad_stop(mir["map_feat"].float(), mir["pred_episode"])
+        if m.head_encoder is None:
+            with self._autocast():
+                m.encoder(mir)
+        feat = self._head_feat(mir, None if m.head_encoder is not None else mir["map_feat"].float())
         return m.head.loss(m.head(m.head_input(feat, mir["state"])).float(), mir).mean()
+
+    def _head_feat(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
+        """The head's map features on a minibatch: the shared ones with the gradient
+        stopping rule applied, or its own encoder's (only the head's loss trains it)."""
+        m = self.model
+        if m.head_encoder is None:
+            return self.grad_stop(shared, mb["pred_episode"])
+        with self._autocast():
+            m.head_encoder(mb)
+        return mb["head_feat"].float()
 
     def _scaled_maps(self, td: TensorDict) -> TensorDict:
         """The batch's map crops as the encoders compute on them (bf16 when autocast
