@@ -147,6 +147,8 @@ def test_bench_predictor_contract(tmp_path):
     # the bearing baseline is exact on mapped targets in straight-line reach, never worse than the majority bin there
     if result["test_target_mapped_frac"] > 0:
         assert result["D_mapped_bearing_top1_target_mapped"] >= result["D_majority_top1_target_mapped"]
+        if result["train_target_mapped_frac"] > 0:  # the capacity variant: trained on mapped samples only
+            assert 0.0 <= result["A_mapped_only_top1_target_mapped"] <= result["A_mapped_only_within1_target_mapped"] <= 1
 
 
 def test_bench_predictor_rejects_an_unknown_behaviour(tmp_path):

@@ -327,3 +327,17 @@ def test_inflate_obstacles_grows_walls_into_free_space_only():
     wall = (out[0].transpose(1, 2, 0) == np.array(pal.wall)).all(-1)
     assert wall[3:6, 4].all() and wall[4, 3:6].all() and not wall[0, 0] and not wall[1, 1]
     assert (inflate_obstacles(img, pal, 0.3) == img).all()
+
+
+def test_mapped_weight_is_a_normalised_weighted_mean_of_the_cross_entropy():
+    from mosab.agents.heads import WaypointBins
+
+    out, label = torch.randn(6, 12), torch.tensor([1, 2, 3, 4, 5, 6])
+    seen = torch.tensor([True, False, False, False, False, True])
+    ce = torch.nn.functional.cross_entropy(out, label, reduction="none")
+    batch = {"waypoint_bin": label, "target_seen": seen}
+    assert torch.allclose(WaypointBins(10).loss(out, batch), ce)
+    w = torch.where(seen, 4.0, 1.0)
+    assert torch.allclose(WaypointBins(10, mapped_weight=4.0).loss(out, batch).mean(), (ce * w).sum() / w.sum())
+    with pytest.raises(ConfigError, match="mapped_weight"):
+        WaypointBins(10, mapped_weight=0.0)

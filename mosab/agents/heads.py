@@ -13,6 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from mosab.errors import ConfigError
 from mosab.registry import register
 
 
@@ -38,11 +39,21 @@ class _Head(nn.Module):
 class WaypointBins(_Head):
     """12-bin softmax over the direction to the next waypoint (cross-entropy)."""
 
-    def __init__(self, in_dim: int, num_bins: int = 12, hidden=(256, 128), **_):
+    def __init__(self, in_dim: int, num_bins: int = 12, hidden=(256, 128), mapped_weight: float = 1.0, **_):
         super().__init__(in_dim, num_bins, list(hidden), num_bins)
+        if mapped_weight <= 0:
+            raise ConfigError(f"model.head.mapped_weight must be > 0, got {mapped_weight}")
+        self.mapped_weight = float(mapped_weight)
 
     def loss(self, out: torch.Tensor, batch) -> torch.Tensor:
-        return F.cross_entropy(out, batch["waypoint_bin"].long(), reduction="none")
+        """Per-sample cross-entropy; with ``mapped_weight`` != 1, samples whose target
+        is on the map weigh that much more, normalised so the mean is the weighted mean."""
+        ce = F.cross_entropy(out, batch["waypoint_bin"].long().reshape(-1), reduction="none")
+        if self.mapped_weight == 1.0:
+            return ce
+        seen = batch["target_seen"].reshape(-1)
+        w = torch.where(seen, self.mapped_weight, 1.0).to(ce.dtype)
+        return ce * w / w.mean()
 
     def distribution(self, out: torch.Tensor, temperature: float = 1.0) -> torch.Tensor:
         return torch.softmax(out / temperature, -1)

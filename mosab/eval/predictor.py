@@ -13,11 +13,14 @@ policy's own rollouts (whose states differ from run to run):
    - **B** a checkpoint's encoder, frozen, with a new head (with ``checkpoint=``);
    - **C** a checkpoint's head as it is (with ``checkpoint=``);
    - **D** baselines: the most frequent training bin, and the bearing of the
-     closest target when it is on the map (else the most frequent bin).
+     closest target when it is on the map (else the most frequent bin);
+   - **A_mapped_only** A trained and scored on the samples with the target on
+     the map only: whether the network can read the label where it is in view.
 
 Each reports top-1 and within-one-bin, overall and split by whether the target
 is on the map.  B >> C: the head is starved; A >> B: the encoder is starved;
-A ~ D: the network cannot represent the label.
+A ~ D: the network cannot represent the label (A_mapped_only near D's bearing
+says it can, and that the mixed data teaches it something else).
 """
 from __future__ import annotations
 
@@ -57,6 +60,9 @@ class Dataset:
 
     def __len__(self) -> int:
         return len(self.label)
+
+    def subset(self, mask: np.ndarray) -> "Dataset":
+        return Dataset(**{f.name: getattr(self, f.name)[mask] for f in fields(self)})
 
 
 def _behaviour(cfg, task, name: str, seed: int):
@@ -167,14 +173,14 @@ def _batches(data: Dataset, idx: np.ndarray, size: int):
     for b in np.array_split(idx, max(1, math.ceil(len(idx) / size))):
         yield (scale_maps(torch.from_numpy(data.coarse[b]), torch.bfloat16),
                scale_maps(torch.from_numpy(data.fine[b]), torch.bfloat16),
-               torch.from_numpy(data.state[b]), torch.from_numpy(data.label[b]))
+               torch.from_numpy(data.state[b]), torch.from_numpy(data.label[b]), torch.from_numpy(data.seen[b]))
 
 
 def _predict(net, data: Dataset, features_only: bool = False) -> np.ndarray:
     net.eval()
     out = []
     with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
-        for coarse, fine, state, _ in _batches(data, np.arange(len(data)), 512):
+        for coarse, fine, state, _, _ in _batches(data, np.arange(len(data)), 512):
             out.append(net.features(coarse, fine) if features_only else net(coarse, fine, state).argmax(-1))
     return torch.cat(out).float().numpy() if features_only else torch.cat(out).numpy()
 
@@ -192,7 +198,7 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
     loss = torch.zeros(())
     for _ in range(epochs):
         order = torch.randperm(len(data), generator=gen).numpy()
-        for coarse, fine, state, label in _batches(data, order, 256):
+        for coarse, fine, state, label, seen in _batches(data, order, 256):
             if mirror is not None:
                 flip = torch.rand(len(label), generator=gen) < 0.5
                 coarse = torch.where(flip[:, None, None, None], mir.mirror_maps(coarse), coarse)
@@ -201,7 +207,7 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
                 label = torch.where(flip, mir.mirror_label(label, mirror[0]), label)
             with torch.autocast("cpu", dtype=torch.bfloat16):
                 logits = net(coarse, fine, state)
-            loss = torch.nn.functional.cross_entropy(logits.float(), label)
+            loss = net.head.loss(logits.float(), {"waypoint_bin": label, "target_seen": seen}).mean()
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -269,6 +275,14 @@ def run(cfg) -> dict:
     variants["A_scratch"] = _predict(net, test)
     out["A_train_top1"] = scores(_predict(net, train), train, num_bins)["top1"]
     t_a = time.perf_counter() - t1
+    if train.seen.any() and test.seen.any():  # capacity: can it read the label where the target is in view?
+        mapped_train, mapped_test = train.subset(train.seen), test.subset(test.seen)
+        torch.manual_seed(seed)
+        mapped_net = _Net(_new_model(cfg, train, num_bins, hist, cats)).to(memory_format=torch.channels_last)
+        train_supervised(mapped_net, mapped_train, epochs, float(p.lr), seed, mirror=mirror)
+        for k, v in scores(_predict(mapped_net, mapped_test), mapped_test, num_bins).items():
+            if k.endswith("_target_mapped"):
+                out[f"A_mapped_only_{k}"] = v
 
     if cfg.get("checkpoint") is not None:
         from mosab.agents import checkpoint_io
