@@ -46,7 +46,7 @@ def mirror_label(bins: torch.Tensor, num_bins: int) -> torch.Tensor:
 def mirror_batch(batch, num_bins: int, history: int, num_categories: int):
     """A TensorDict of observations and labels, mirrored (a new TensorDict)."""
     out = batch.select(*[k for k in ("coarse_map", "fine_map", "state", "waypoint_bin", "goal_angle", "goal_dist",
-                                     "pred_episode") if k in batch.keys()]).clone(False)
+                                     "pred_episode", "target_seen") if k in batch.keys()]).clone(False)
     out["coarse_map"] = mirror_maps(batch["coarse_map"])
     out["fine_map"] = mirror_maps(batch["fine_map"])
     out["state"] = mirror_state(batch["state"], num_bins, history, num_categories)
