@@ -341,3 +341,15 @@ def test_mapped_weight_is_a_normalised_weighted_mean_of_the_cross_entropy():
     assert torch.allclose(WaypointBins(10, mapped_weight=4.0).loss(out, batch).mean(), (ce * w).sum() / w.sum())
     with pytest.raises(ConfigError, match="mapped_weight"):
         WaypointBins(10, mapped_weight=0.0)
+
+
+def test_the_ground_truth_direction_diagnostic_shows_the_policy_the_label(tmp_path):
+    from mosab.agents.learned import LearnedAgent
+
+    tr = trainer(tmp_path)
+    envs = np.arange(tr.task.num_envs)
+    for gt in (False, True):
+        LearnedAgent(tr.model, ground_truth_direction=gt).reset(tr.task, envs)
+        direction = tr.task.observe()["state"][:, tr.task.slots["direction"]]
+        one_hot = np.eye(tr.task.num_bins)[tr.task.labels["waypoint_bin"]]
+        assert np.array_equal(direction, one_hot) == gt and (tr.task.pred_episode == (not gt)).all()

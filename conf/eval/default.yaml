@@ -4,6 +4,7 @@ k: null                  # an int: every episode has exactly k targets
 seed: 1000               # seeds the fixed episode sets (independent of `seed`)
 num_envs: null           # envs stepped together; null = world.num_envs
 stochastic: false        # learned agents: sample actions instead of the mean
+ground_truth_direction: false  # learned agents: a diagnostic, not the protocol: show the policy the true direction (a perfect predictor)
 # Deployment knobs of the paper's real-robot test (action_scale 0.55, inflate_m
 # 0.05, temperature 0.1).  Simulation evaluation keeps them neutral:
 action_scale: 1.0        # every agent's actions are multiplied by this

@@ -21,13 +21,16 @@ class LearnedAgent:
     needs_observation = True
 
     def __init__(self, model: SearchModel, deterministic: bool = True, temperature: float = 1.0,
-                 bf16: bool = False, inflate_m: float = 0.0):
+                 bf16: bool = False, inflate_m: float = 0.0, ground_truth_direction: bool = False):
         self.model, self.deterministic = model, deterministic
         self.temperature, self.bf16 = temperature, bf16  # eval.action_scale is applied by run_episodes
         self.inflate_m = inflate_m
+        self.ground_truth_direction = ground_truth_direction
 
     def reset(self, task, env_ids: np.ndarray) -> None:
-        task.pred_episode[env_ids] = True  # never the ground truth at evaluation
+        # prediction-only, as the paper evaluates; the ground truth only as a diagnostic
+        # (eval.ground_truth_direction: the policy with a perfect predictor)
+        task.pred_episode[env_ids] = not self.ground_truth_direction
 
     @torch.no_grad()
     def act(self, task, obs: dict) -> tuple[np.ndarray, np.ndarray | None]:
@@ -91,4 +94,5 @@ def load_agent(cfg, task) -> LearnedAgent:
     ev = cfg.eval
     return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
                         temperature=float(ev.get("temperature", 1.0)) * float(ck_cfg.model.head.temperature),
-                        bf16=bool(ck_cfg.train.bf16), inflate_m=float(ev.get("inflate_m", 0.0)))
+                        bf16=bool(ck_cfg.train.bf16), inflate_m=float(ev.get("inflate_m", 0.0)),
+                        ground_truth_direction=bool(ev.get("ground_truth_direction", False)))

@@ -227,7 +227,9 @@ def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
     summary = {"agent": name, "source": str(cfg.scenes.source), "split": split, **summarize(df),
                "wall_s": round(wall, 2), "episodes_per_s": round(len(df) / wall, 3),
                "env_steps_per_s": round(float(df["steps"].sum()) / wall, 1), "num_envs": task.num_envs,
-               "stochastic": bool(cfg.eval.get("stochastic", False)) and cfg.get("checkpoint") is not None}
+               "stochastic": bool(cfg.eval.get("stochastic", False)) and cfg.get("checkpoint") is not None,
+               "ground_truth_direction": bool(cfg.eval.get("ground_truth_direction", False))
+               and cfg.get("checkpoint") is not None}
     io.atomic_write(Path(out_dir) / "episodes.csv", lambda p: df.to_csv(p, index=False))
     io.write_json(Path(out_dir) / "summary.json", summary)
     if not quiet:
