@@ -93,9 +93,10 @@ def collect(cfg, split: str, steps: int, stride: int, seed: int) -> Dataset:
             ev.scenes.num_scenes = int(p.train_scenes)
     if not p.get("cache"):
         return _rollouts(ev, steps, stride, seed)
-    key = {k: ev.get(k) for k in ("scenes", "world", "task", "obs", "checkpoint")}
+    by_checkpoint = str(p.behaviour) == "checkpoint"  # otherwise checkpoint= only adds variants B and C
+    key = {k: ev.get(k) for k in ("scenes", "world", "task", "obs")}
     key.update(behaviour=str(p.behaviour), action_noise=float(p.action_noise), steps=steps, stride=stride, seed=seed,
-               model=ev.model if str(p.behaviour) == "checkpoint" else None)
+               checkpoint=ev.get("checkpoint") if by_checkpoint else None, model=ev.model if by_checkpoint else None)
     digest = hashlib.sha1(json.dumps(OmegaConf.to_container(OmegaConf.create(key)), sort_keys=True,
                                      default=str).encode()).hexdigest()[:16]
     path = Path(str(p.cache)) / f"{split}-{digest}.npz"
