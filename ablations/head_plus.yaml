@@ -4,7 +4,7 @@
 # left-right too (head_mirror), and weighs the samples whose target is on the
 # map 4x (model.head.mapped_weight).  On fixed SGoLAM data (supervised, 8 epochs)
 # mirror + weight 4 lift top-1 on unseen apartments from 0.405 to 0.450 and with
-# the target on the map from 0.53 to 0.73 (reports/learning).
+# the target on the map from 0.53 to 0.73 (README, "What the instrument says").
 arm: head_plus
 model:
   head:
