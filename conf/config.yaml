@@ -97,6 +97,7 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   gae_lambda: 0.95
   reward_scale: 1.0
   head_mirror: false     # the head also learns from each minibatch mirrored left-right (mosab/agents/mirror.py; +ablation=head_mirror)
+  head_replay: 0         # samples kept from earlier rollouts; each minibatch step also trains the head on as many of them (0: off; +ablation=head_replay)
   bf16: true             # bf16 autocast for the encoders (CPU AMX / GPU)
   channels_last: true
   fused_adam: true

@@ -353,3 +353,31 @@ def test_the_ground_truth_direction_diagnostic_shows_the_policy_the_label(tmp_pa
         direction = tr.task.observe()["state"][:, tr.task.slots["direction"]]
         one_hot = np.eye(tr.task.num_bins)[tr.task.labels["waypoint_bin"]]
         assert np.array_equal(direction, one_hot) == gt and (tr.task.pred_episode == (not gt)).all()
+
+
+def test_head_replay_keeps_the_latest_earlier_samples_and_trains_the_head_on_them(tmp_path):
+    tr = trainer(tmp_path, "+ablation=head_replay", "train.head_replay=100", "train.eval_every=0",
+                 "train.bf16=false")
+    rows = lambda td: {bytes(r.numpy().tobytes()) for r in td["state"]}  # one sample per state row
+    first = tr.collect()
+    tr.advantages(first)
+    seen: list[set] = []
+    plain = tr._plain_head_loss
+    tr._plain_head_loss = lambda mb, shared: seen.append(rows(mb)) or plain(mb, shared)
+    tr.update(first)
+    assert len(seen) > 0 and len(tr.head_replay) == 100  # nothing replayed before a first rollout is stored
+    latest = first.exclude("next").reshape(-1)[-100:]
+    stored = tr.head_replay[:]
+    assert rows(stored) == rows(latest)  # the last 100 samples, observations with their labels
+    for key in ("coarse_map", "waypoint_bin", "target_seen"):
+        order = [next(i for i, r in enumerate(latest["state"]) if torch.equal(r, s)) for s in stored["state"][:5]]
+        assert torch.equal(stored[key][:5], latest[key][order]), key
+    second = tr.collect()
+    tr.advantages(second)
+    seen.clear()
+    tr.update(second)
+    current, earlier = rows(second.exclude("next").reshape(-1)), rows(latest)
+    assert len(seen) == 2 * tr.cfg.train.epochs * (second.numel() // tr.cfg.train.minibatch)
+    assert all(s <= current for s in seen[0::2]) and all(s <= earlier for s in seen[1::2])
+    with pytest.raises(ConfigError, match="train.head_replay must be >= 0"):
+        trainer(tmp_path / "bad", "train.head_replay=-1")

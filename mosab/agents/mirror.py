@@ -43,10 +43,19 @@ def mirror_label(bins: torch.Tensor, num_bins: int) -> torch.Tensor:
     return (-bins) % num_bins
 
 
+# What a prediction head's loss reads of a sample: its observations and labels.
+HEAD_KEYS = ("coarse_map", "fine_map", "state", "waypoint_bin", "goal_angle", "goal_dist", "pred_episode",
+             "target_seen")
+
+
+def head_sample(batch):
+    """The head's observations and labels of ``batch`` (those it has), sharing storage."""
+    return batch.select(*[k for k in HEAD_KEYS if k in batch.keys()])
+
+
 def mirror_batch(batch, num_bins: int, history: int, num_categories: int):
     """A TensorDict of observations and labels, mirrored (a new TensorDict)."""
-    out = batch.select(*[k for k in ("coarse_map", "fine_map", "state", "waypoint_bin", "goal_angle", "goal_dist",
-                                     "pred_episode", "target_seen") if k in batch.keys()]).clone(False)
+    out = head_sample(batch).clone(False)
     out["coarse_map"] = mirror_maps(batch["coarse_map"])
     out["fine_map"] = mirror_maps(batch["fine_map"])
     out["state"] = mirror_state(batch["state"], num_bins, history, num_categories)

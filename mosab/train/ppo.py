@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value.functional import vec_generalized_advantage_estimate
@@ -24,7 +25,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 from mosab import io, runinfo
 from mosab.agents.actions import LOG_PROB, POLICY_ACTION
 from mosab.agents.encoders import scale_maps
-from mosab.agents.mirror import mirror_batch
+from mosab.agents.mirror import head_sample, mirror_batch
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.progress import Progress
@@ -73,6 +74,7 @@ class Trainer:
         self.optim = torch.optim.Adam(params, lr=float(t.lr), eps=float(t.adam_eps), fused=fused)
         self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
         self.head_mirror = bool(t.get("head_mirror", False)) and self.model.head is not None
+        self.head_replay = self._head_replay(int(t.get("head_replay", 0)), int(t.minibatch), int(cfg.seed))
         self.env_steps, self.updates = 0, 0
         self.best_score = -math.inf
         self.metrics = CsvLog(run_dir / "metrics.csv")
@@ -141,7 +143,9 @@ class Trainer:
 
     def update(self, batch: TensorDict) -> dict:
         t, m = self.cfg.train, self.model
-        flat = self._scaled_maps(batch.exclude("next").reshape(-1))
+        raw = batch.exclude("next").reshape(-1)
+        flat = self._scaled_maps(raw.clone(False))
+        replay = self.head_replay is not None and len(self.head_replay) > 0
         sums: dict[str, float] = {}
         count = 0
         for _ in range(int(t.epochs)):
@@ -156,10 +160,9 @@ class Trainer:
                 lv = self.loss(mb)
                 loss = sum(lv[k] for k in LOSS_KEYS)
                 if m.head is not None:
-                    out = m.head(m.head_input(self._head_feat(mb, feat), mb["state"])).float()
-                    l_pred = m.head.loss(out, mb).mean()
-                    if self.head_mirror:  # the same samples mirrored left-right, for the head alone
-                        l_pred = 0.5 * (l_pred + self._mirrored_head_loss(mb))
+                    l_pred = self._head_loss(mb, feat)
+                    if replay:  # as many earlier samples again: labels do not depend on the policy
+                        l_pred = 0.5 * (l_pred + self._head_loss(self._scaled_maps(self.head_replay.sample()), None))
                     loss = loss + self.head_weight * l_pred
                     sums["loss_pred"] = sums.get("loss_pred", 0.0) + float(l_pred.detach())
                 if not torch.isfinite(loss):
@@ -172,28 +175,46 @@ class Trainer:
                     if k in lv.keys():
                         sums[k] = sums.get(k, 0.0) + float(lv[k].detach())
                 count += 1
+        if self.head_replay is not None:  # after the update: a sample is replayed only in later ones
+            self.head_replay.extend(head_sample(raw))  # copied into the storage
         return {k: v / max(count, 1) for k, v in sums.items()}
 
-    def _mirrored_head_loss(self, mb: TensorDict) -> torch.Tensor:
-        """The head's loss on the minibatch mirrored (:mod:`mosab.agents.mirror`);
-        its gradient reaches the encoder as the head's own does."""
-        m, tc = self.model, self.task.task_cfg
-        mir = mirror_batch(mb, m.num_bins, tc.history, tc.num_categories)
-        if m.head_encoder is None:
-            with self._autocast():
-                m.encoder(mir)
-        feat = self._head_feat(mir, None if m.head_encoder is not None else mir["map_feat"].float())
-        return m.head.loss(m.head(m.head_input(feat, mir["state"])).float(), mir).mean()
+    def _head_replay(self, capacity: int, batch_size: int, seed: int) -> ReplayBuffer | None:
+        """A buffer of the last ``capacity`` samples' observations and labels, from which each
+        minibatch step also trains the head (``train.head_replay``; 0: none). It is not
+        checkpointed: a resumed run starts with it empty."""
+        if capacity < 0:
+            raise ConfigError(f"train.head_replay must be >= 0 samples (0: no replay), got {capacity}")
+        if capacity == 0 or self.model.head is None:
+            return None
+        gen = torch.Generator().manual_seed(seed)  # its own stream: the rest of training draws as without it
+        return ReplayBuffer(storage=LazyTensorStorage(capacity), batch_size=batch_size, generator=gen)
 
-    def _head_feat(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
-        """The head's map features on a minibatch: the shared ones with the gradient
-        stopping rule applied, or its own encoder's (only the head's loss trains it)."""
+    def _head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
+        """The head's mean loss on a minibatch, and on its mirror image with
+        ``train.head_mirror``. ``shared``: the minibatch's shared map features if
+        already computed (None: the encoder runs here); its gradient reaches the
+        shared encoder under the gradient-stopping rule, or the head's own encoder."""
+        loss = self._plain_head_loss(mb, shared)
+        if self.head_mirror:  # the same samples mirrored left-right, for the head alone
+            tc = self.task.task_cfg
+            mirrored = mirror_batch(mb, self.model.num_bins, tc.history, tc.num_categories)
+            loss = 0.5 * (loss + self._plain_head_loss(mirrored, None))
+        return loss
+
+    def _plain_head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
         m = self.model
-        if m.head_encoder is None:
-            return self.grad_stop(shared, mb["pred_episode"])
-        with self._autocast():
-            m.head_encoder(mb)
-        return mb["head_feat"].float()
+        if m.head_encoder is not None:
+            with self._autocast():
+                m.head_encoder(mb)
+            feat = mb["head_feat"].float()
+        else:
+            if shared is None:
+                with self._autocast():
+                    m.encoder(mb)
+                shared = mb["map_feat"].float()
+            feat = self.grad_stop(shared, mb["pred_episode"])
+        return m.head.loss(m.head(m.head_input(feat, mb["state"])).float(), mb).mean()
 
     def _scaled_maps(self, td: TensorDict) -> TensorDict:
         """The batch's map crops as the encoders compute on them (bf16 when autocast
