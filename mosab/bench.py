@@ -35,13 +35,25 @@ def run(cfg, run_dir):
     return result
 
 
-def _median_time(fn, repeats: int) -> float:
+def _times(fn, repeats: int) -> list[float]:
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    return times
+
+
+def _median_time(fn, repeats: int) -> float:
+    return float(np.median(_times(fn, repeats)))
+
+
+def _rate_spread(work: float, times: list[float]) -> dict:
+    """``work`` per second over the repeats: min, median and max, so that a reader
+    can tell the noise of a shared machine from a regression."""
+    rates = work / np.asarray(times)
+    return {"min": round(float(rates.min()), 1), "median": round(float(np.median(rates)), 1),
+            "max": round(float(rates.max()), 1)}
 
 
 def bench_world(cfg) -> dict:
@@ -61,7 +73,7 @@ def bench_world(cfg) -> dict:
                             if cfg.scenes.source == "procedural" else None)
     scenes = make_source(cfg.scenes, float(cfg.world.cell_m), radius) if cfg.scenes.source != "procedural" else pool
     out: dict = {"what": "world", "scene_source": cfg.scenes.source, "steps": steps, "repeats": repeats}
-    by_n, scan_ms, motion_ms = {}, {}, {}
+    by_n, spread, scan_ms, motion_ms = {}, {}, {}, {}
     for n in [int(v) for v in cfg.bench.num_envs]:
         world = World(scenes, WorldConfig.from_dict({**world_cfg, "num_envs": n}), seed=int(cfg.seed))
         actions = rng.uniform(-1, 1, size=(steps, n, 2))
@@ -72,12 +84,13 @@ def bench_world(cfg) -> dict:
                 world.scan()
 
         rollout()  # warm-up: JIT compilation and caches
-        t = _median_time(rollout, repeats)
-        by_n[str(n)] = round(n * steps / t, 1)
+        spread[str(n)] = _rate_spread(n * steps, _times(rollout, repeats))
+        by_n[str(n)] = spread[str(n)]["median"]
         t_scan = _median_time(lambda w=world: [w.scan() for _ in range(200)], repeats) / 200
         t_move = _median_time(lambda w=world, a=actions[0]: [w.step(a) for _ in range(200)], repeats) / 200
         scan_ms[str(n)], motion_ms[str(n)] = round(t_scan * 1e3, 4), round(t_move * 1e3, 4)
-    out.update(env_steps_per_s_by_num_envs=by_n, scan_ms_by_num_envs=scan_ms, motion_ms_by_num_envs=motion_ms)
+    out.update(env_steps_per_s_by_num_envs=by_n, env_steps_per_s_spread_by_num_envs=spread,
+               scan_ms_by_num_envs=scan_ms, motion_ms_by_num_envs=motion_ms)
     out["num_envs"] = 16 if "16" in by_n else int(next(iter(by_n)))
     out["env_steps_per_s"] = by_n[str(out["num_envs"])]
 
@@ -156,7 +169,7 @@ def bench_env(cfg) -> dict:
 
     rollout()  # warm-up (JIT, buffers)
     parts.update(step=0.0, observe=0.0)
-    t = _median_time(rollout, repeats)
+    spread = _rate_spread(n * steps, _times(rollout, repeats))
     reset_times = []
     for i in range(10):
         t0 = time.perf_counter()
@@ -168,7 +181,7 @@ def bench_env(cfg) -> dict:
     total = parts["step"] + parts["observe"]
     return {"what": "env", "num_envs": n, "coarse_px": int(cfg.obs.coarse_px), "fine_px": int(cfg.obs.fine_px),
             "scene_source": cfg.scenes.source, "steps": steps, "repeats": repeats,
-            "env_steps_per_s": round(n * steps / t, 1),
+            "env_steps_per_s": spread["median"], "env_steps_per_s_spread": spread,
             "share_step_world_map": round(parts["step"] / total, 3),
             "share_observe_crops_state": round(parts["observe"] / total, 3),
             "reset_ms_median": round(float(np.median(reset_times)) * 1e3, 2),

@@ -13,12 +13,14 @@ needs_sb3 = pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is 
 
 
 def test_bench_world_ends_with_one_json_line(tmp_path):
-    res = run_mosab("bench", "world", "bench.steps=50", "bench.repeats=1", "bench.num_envs=[1,16]",
+    res = run_mosab("bench", "world", "bench.steps=50", "bench.repeats=3", "bench.num_envs=[1,16]",
                     f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     result = json.loads(res.stdout.strip().splitlines()[-1])
     assert result["what"] == "world" and result["num_envs"] == 16
     assert result["env_steps_per_s"] > 0 and set(result["env_steps_per_s_by_num_envs"]) == {"1", "16"}
+    for n, spread in result["env_steps_per_s_spread_by_num_envs"].items():  # the noise over the 3 repeats
+        assert spread["min"] <= spread["median"] == result["env_steps_per_s_by_num_envs"][n] <= spread["max"]
     for key in ("apartment_gen_s_median", "geodesic_field_ms_700", "igibson_load_s_median"):
         assert key in result
     assert json.loads((tmp_path / "run" / "bench.json").read_text()) == result
@@ -45,6 +47,8 @@ def test_bench_env_contract_for_presets(tmp_path):
         result = json.loads(res.stdout.strip().splitlines()[-1])
         assert result["what"] == "env" and (result["coarse_px"], result["fine_px"]) == sizes
         assert result["env_steps_per_s"] > 0 and result["num_envs"] >= 1 and result["reset_ms_median"] > 0
+        spread = result["env_steps_per_s_spread"]
+        assert spread["min"] <= spread["median"] == result["env_steps_per_s"] <= spread["max"]
 
 
 def test_bench_train_contract(tmp_path):
