@@ -78,7 +78,13 @@ def test_prediction_accuracy_is_logged_split_by_episode_kind_and_target_seen(tmp
     pred = torch.rand(shape, generator=g) < 0.5
     pred &= seen  # no prediction-episode sample without its target on the map: that part is NaN
     batch["pred_correct"], batch["target_seen"], batch["pred_episode"] = correct.float(), seen, pred
+    says = torch.randint(0, 12, shape, generator=g)
+    batch["prediction"] = torch.nn.functional.one_hot(says, 12).float()
+    label = batch["waypoint_bin"].reshape(shape)
     row = tr._log(batch, {}, 1.0, 1.0)
+    for kind, sel in (("gt", ~pred), ("pred", pred)):  # the head's and the label's rate of "straight ahead"
+        assert row[f"ahead_pred_{kind}"] == pytest.approx((says[sel] == 0).float().mean().item(), abs=1e-4)
+        assert row[f"ahead_label_{kind}"] == pytest.approx((label[sel] == 0).float().mean().item(), abs=1e-4)
     assert row["pred_acc_gt_seen"] == pytest.approx(correct[~pred & seen].float().mean().item(), abs=1e-4)
     assert row["pred_acc_gt_unseen"] == pytest.approx(correct[~pred & ~seen].float().mean().item(), abs=1e-4)
     assert row["pred_acc_pred_seen"] == pytest.approx(correct[pred & seen].float().mean().item(), abs=1e-4)

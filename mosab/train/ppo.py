@@ -305,10 +305,17 @@ class Trainer:
             if pred_ep.shape != seen.shape or correct.shape != seen.shape:
                 raise ValueError(f"pred_episode {tuple(pred_ep.shape)}, pred_correct {tuple(correct.shape)} and "
                                  f"target_seen {tuple(seen.shape)} must all be [N, T]")
+            ahead_pred = batch["prediction"].argmax(-1) == 0
+            ahead_label = batch["waypoint_bin"].reshape(seen.shape) == 0
             for kind, in_kind in (("gt", ~pred_ep), ("pred", pred_ep)):
                 for part, on_map in (("seen", seen), ("unseen", ~seen)):
                     sel = in_kind & on_map
                     row[f"pred_acc_{kind}_{part}"] = round(float(correct[sel].mean()), 4) if sel.any() else float("nan")
+                # how often the head says "straight ahead" (bin 0), against how often the label is: ground-truth
+                # episodes make it the label's usual answer, a bias that costs the prediction episodes
+                for name, ahead in (("pred", ahead_pred), ("label", ahead_label)):
+                    row[f"ahead_{name}_{kind}"] = round(float(ahead[in_kind].float().mean()), 4) \
+                        if in_kind.any() else float("nan")
         log_std = [p for n, p in self.model.actor.named_parameters() if n.endswith("log_std")]
         if log_std:
             row["action_std"] = round(float(log_std[0].detach().exp().mean()), 4)
