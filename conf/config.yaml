@@ -146,9 +146,10 @@ report:                  # `mosab report <folders> [name=...]`, and after every 
   seed: 0                # the bootstrap's seed: the report is a pure function of the run folders
   trajectories: 4        # episodes in the trajectory grid (from eval.figures of each arm)
 
-export:                  # `mosab export checkpoint=<run dir or file>`: a standalone policy file for a robot
-  format: torch_export   # a torch.export ExportedProgram (.pt2): loads with plain torch, without mosab
-  out: null              # null: <run dir>/export/policy.pt2 (for a checkpoint file: <name>.pt2 next to it)
+export:                  # `mosab export checkpoint=<run dir, file or shipped name>`: a standalone policy file for a robot
+  format: torch_export   # torch_export: an ExportedProgram (.pt2) that loads with plain torch, without mosab | checkpoint: a shipped agent (mosab/ship.py)
+  out: null              # null: <run dir>/export/policy.pt2 (for a checkpoint file: <name>.pt2 next to it); checkpoint: checkpoints/<name>.pt
+  name: null             # checkpoint: the shipped agent's name (null: the run's arm); `mosab eval checkpoint=<name>`
   # The paper's real-robot knobs, recorded in the file's metadata (mosab.json):
   action_scale: 0.55     # applied inside the program: its action output is what the robot gets
   temperature: 0.1       # softmax temperature of the prediction, applied inside the program

@@ -30,7 +30,9 @@ from torch import nn
 
 from mosab.errors import ConfigError
 
-FORMATS = ("torch_export",)  # ONNX would need the onnx package, which is not a dependency
+# torch_export: for a robot; checkpoint: a shipped agent of checkpoints/ (mosab/ship.py).
+# ONNX would need the onnx package, which is not a dependency.
+FORMATS = ("torch_export", "checkpoint")
 META_FILE = "mosab.json"  # the metadata's name among the program's extra_files
 EXPORT_DIR, PROGRAM_FILE = "export", "policy.pt2"
 EXAMPLE_BATCH = 2  # torch.export specialises a dimension traced at size 1, so trace the batch at 2
@@ -174,7 +176,7 @@ def _options(cfg) -> dict:
         raise ConfigError(f"export.temperature must be > 0, got {knobs['temperature']}")
     if knobs["inflate_m"] < 0:
         raise ConfigError(f"export.inflate_m must be >= 0, got {knobs['inflate_m']}")
-    return {"format": fmt, "out": ex.get("out"), **knobs}
+    return {"format": fmt, "out": ex.get("out"), "name": ex.get("name"), **knobs}
 
 
 def default_out(checkpoint: Path) -> Path:
@@ -189,18 +191,22 @@ def export(cfg) -> dict:
 
     opts = _options(cfg)
     if cfg.get("checkpoint") in (None, ""):
-        raise ConfigError("mosab export needs checkpoint=<run dir or checkpoint file>")
+        raise ConfigError("mosab export needs checkpoint=<run dir, checkpoint file or shipped name>")
     src = Path(str(cfg.checkpoint)).expanduser()
-    if not src.exists():
-        raise ConfigError(f"checkpoint={str(src)!r} does not exist; pass a training run folder or a "
-                          f"checkpoints/*.pt file")
-    ck_path = checkpoint_io.resolve(src)
+    ck_path = checkpoint_io.resolve(src)  # a bare name is a shipped agent
+    if not ck_path.exists():
+        raise ConfigError(f"checkpoint={str(src)!r} does not exist; pass a training run folder, a "
+                          f"checkpoints/*.pt file or a shipped agent's name")
     st = checkpoint_io.load(ck_path)
     model, ck_cfg = model_from_checkpoint(st)
+    if opts["format"] == "checkpoint":
+        from mosab.ship import ship
+
+        return ship(src, ck_path, st, str(ck_cfg.get("arm")), opts["name"], opts["out"])
     temperature = opts["temperature"] * float(ck_cfg.model.head.get("temperature", 1.0))  # as load_agent
     program = export_program(model, ck_cfg, temperature, opts["action_scale"])
     meta = metadata(ck_cfg, ck_path, opts, temperature, model.head is not None)
-    out = Path(opts["out"]).expanduser() if opts["out"] else default_out(src)
+    out = Path(opts["out"]).expanduser() if opts["out"] else default_out(src if src.exists() else ck_path)
     io.atomic_write(out, lambda p: torch.export.save(program, p, extra_files={META_FILE: json.dumps(meta)}))
     return {"out": str(out), "format": opts["format"], "checkpoint": str(ck_path),
             **{k: opts[k] for k in ("action_scale", "temperature", "inflate_m")},

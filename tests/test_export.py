@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -125,11 +126,47 @@ def test_the_metadata_holds_the_knobs_crops_and_state_layout(smoke_run, exported
     assert meta["checkpoint"] == str((smoke_run / "checkpoints" / "latest.pt").resolve())
 
 
+def test_a_run_ships_as_a_named_agent_that_evaluates_with_no_preset(smoke_run, tmp_path):
+    run, shipped = tmp_path / "run", tmp_path / "shipped"
+    shutil.copytree(smoke_run, run)
+    evaluated = {"split": "test", "source": "procedural", "episodes": 60, "success_avg": 0.25, "spl_avg": 0.125,
+                 "stochastic": False}
+    (run / "eval" / "unseen").mkdir(parents=True)
+    (run / "eval" / "unseen" / "summary.json").write_text(json.dumps(evaluated))
+    env = {"MOSAB_CHECKPOINTS": str(shipped)}
+    res = run_mosab("export", f"checkpoint={run}", "export.format=checkpoint", "export.name=tiny",
+                    f"hydra.run.dir={tmp_path / 'ship'}", env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    assert summary["out"] == str(shipped / "tiny.pt") and summary["name"] == "tiny"
+    st = torch.load(shipped / "tiny.pt", weights_only=True)
+    assert set(st) == {"model", "config", "counters", "card"}  # evaluates; no optimiser, RNG or env state
+    original = checkpoint_io.load(checkpoint_io.resolve(run))
+    assert st["model"].keys() == original["model"].keys()
+    assert all(torch.equal(v, original["model"][k]) for k, v in st["model"].items())
+    assert (shipped / "tiny.yaml").read_text() == original["config"]
+    card = (shipped / "tiny.md").read_text()
+    assert "mosab eval checkpoint=tiny" in card and f"| env steps | {original['counters']['env_steps']} |" in card
+    assert "preset=smoke" in card and "hydra.run.dir" not in card
+    assert "| unseen | procedural/test | 60 | 25.0 | 12.5 | deterministic |" in card
+    # by name, with no preset: the evaluation takes the checkpoint's own (smoke) crops and model
+    res = run_mosab("eval", "checkpoint=tiny", "scenes.num_scenes=1", "eval.episodes_per_scene=2", "task.max_steps=30",
+                    f"hydra.run.dir={tmp_path / 'eval'}", env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    result = json.loads(res.stdout.strip().splitlines()[-1])
+    assert result["episodes"] == 2 and result["agent"] == "checkpoint:tiny"
+    res = run_mosab("eval", "checkpoint=nobody", f"hydra.run.dir={tmp_path / 'bad'}", env=env)
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines()[-1] == (
+        f"mosab: error: checkpoint='nobody' is neither a run folder, a file nor a shipped agent (shipped: tiny, "
+        f"in {shipped})")
+
+
 def test_an_unknown_format_or_a_missing_checkpoint_is_a_one_line_error(smoke_run, tmp_path):
     res = run_mosab("export", f"checkpoint={smoke_run}", "export.format=tflite", f"hydra.run.dir={tmp_path / 'a'}")
     assert res.returncode == 2
     assert res.stderr.strip().splitlines()[-1] == \
-        "mosab: error: export.format='tflite' is not supported; use export.format=torch_export"
+        "mosab: error: export.format='tflite' is not supported; use export.format=torch_export or checkpoint"
     res = run_mosab("export", f"checkpoint={tmp_path / 'nowhere'}", f"hydra.run.dir={tmp_path / 'b'}")
     assert res.returncode == 2 and "does not exist" in res.stderr and "checkpoint=" in res.stderr
 

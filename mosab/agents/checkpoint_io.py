@@ -7,6 +7,7 @@ so this lives below both; writing them and resuming a run stay in
 """
 from __future__ import annotations
 
+import os
 import pickle
 from pathlib import Path
 
@@ -16,7 +17,8 @@ from omegaconf import OmegaConf
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError
 
-CKPT_DIR = "checkpoints"
+CKPT_DIR = "checkpoints"  # a run folder's checkpoints
+SHIPPED_DIR = "checkpoints"  # the repository's shipped agents (`mosab eval checkpoint=<name>`)
 
 
 def load(path: Path) -> dict:
@@ -37,15 +39,29 @@ def load(path: Path) -> dict:
                           f"or not a mosab checkpoint, use another one (checkpoints/step_*.pt)") from None
 
 
+def shipped_dir() -> Path:
+    """Where the shipped agents live: ``checkpoints/`` at the repository root, or
+    ``$MOSAB_CHECKPOINTS``."""
+    return Path(os.environ.get("MOSAB_CHECKPOINTS") or Path(__file__).resolve().parents[2] / SHIPPED_DIR)
+
+
 def resolve(path: str | Path, prefer: str = "best") -> Path:
-    """A checkpoint file from a run folder (``checkpoints/best.pt``, else latest) or a file."""
-    path = Path(path)
+    """A checkpoint file from a run folder (``checkpoints/best.pt``, else latest), a
+    file, or the name of a shipped agent (``checkpoints/<name>.pt`` of the repository)."""
+    path = Path(path).expanduser()
     if path.is_dir():
         for name in ((prefer, "latest") if prefer != "latest" else ("latest",)):
             cand = path / CKPT_DIR / f"{name}.pt"
             if cand.is_file():
                 return cand
         raise ConfigError(f"run folder {str(path)!r} holds no checkpoint ({CKPT_DIR}/best.pt or latest.pt)")
+    if not path.exists() and len(path.parts) == 1 and not path.suffix:  # a bare name
+        shipped = shipped_dir() / f"{path.name}.pt"
+        if shipped.is_file():
+            return shipped
+        names = sorted(f.stem for f in shipped_dir().glob("*.pt"))
+        raise ConfigError(f"checkpoint={path.name!r} is neither a run folder, a file nor a shipped agent "
+                          f"(shipped: {', '.join(names) or 'none'}, in {shipped_dir()})")
     return path
 
 

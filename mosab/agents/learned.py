@@ -15,6 +15,20 @@ from mosab.agents.policy import SearchModel
 
 #: config keys that shape the network: a checkpoint must agree on them
 ARCH_KEYS = ("model", "obs.coarse_px", "obs.fine_px", "task.num_categories", "task.history", "world.geodesic.num_bins")
+#: what a checkpoint brings to its evaluation: the network, what it sees and its label
+ADOPTED_KEYS = ("model", "obs", "task.num_categories", "task.history", "world.geodesic", "train.bf16")
+
+
+def with_checkpoint_settings(cfg):
+    """``cfg`` with its checkpoint's :data:`ADOPTED_KEYS`, so that ``mosab eval
+    checkpoint=<x>`` needs no preset; the scenes, episodes and eval keys stay the caller's."""
+    ck_cfg = checkpoint_io.config(checkpoint_io.load(checkpoint_io.resolve(cfg.checkpoint)))
+    out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    for key in ADOPTED_KEYS:
+        value = OmegaConf.select(ck_cfg, key)
+        if value is not None:
+            OmegaConf.update(out, key, value, merge=False, force_add=True)
+    return out
 
 
 class LearnedAgent:

@@ -1,6 +1,7 @@
 """`mosab eval`: an agent on a fixed, seeded episode set, batched over the task's envs.
 
-``mosab eval agent=sgolam|oracle|random`` or ``mosab eval checkpoint=<run>``,
+``mosab eval agent=sgolam|oracle|random`` or ``mosab eval checkpoint=<run|file|name>``
+(a name: a shipped agent of ``checkpoints/``; the checkpoint brings its own crops and model),
 with the same scene overrides as training (``scenes.split=test``,
 ``scenes=igibson scenes.split=train``, ...).  Every agent meets the same
 (scene, start pose, targets) list (:func:`mosab.task.episodes.episode_set`
@@ -207,6 +208,10 @@ def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
     from mosab.runinfo import set_threads
 
     check_choice(cfg)
+    if cfg.get("agent") is None and cfg.get("checkpoint") not in (None, ""):
+        from mosab.agents.learned import with_checkpoint_settings
+
+        cfg = with_checkpoint_settings(cfg)  # its own crops, model and label: no preset needed
     opts = _eval_options(cfg.eval, int(cfg.task.num_categories))
     set_threads(int(cfg.train.threads))  # as training: parallel evaluations must not oversubscribe the cores
     task = build_task(cfg, num_envs=opts["num_envs"])

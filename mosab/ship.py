@@ -1,0 +1,95 @@
+"""`mosab export checkpoint=<run> export.format=checkpoint`: a trained agent as a shipped one.
+
+A shipped agent is three files in the repository's ``checkpoints/`` (or
+``$MOSAB_CHECKPOINTS``), named by ``export.name`` (default: the run's arm):
+
+- ``<name>.pt``: the model weights and the resolved config of its run, nothing
+  else (no optimiser, RNG or env state: it evaluates, it does not resume), read
+  like any checkpoint (``torch.load(weights_only=True)``);
+- ``<name>.yaml``: that config, for reading;
+- ``<name>.md``: its card: the command, env steps, training time, commit and the
+  success and SPL of the run's evaluations (``<run>/eval/<block>/summary.json``).
+
+``mosab eval checkpoint=<name>`` then evaluates it on a fresh clone.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import torch
+
+from mosab import io
+
+
+def ship(src: Path, ck_path: Path, st: dict, arm: str, name: str | None, out: str | None) -> dict:
+    """Write the shipped agent of checkpoint ``st`` (read from ``ck_path``, of run ``src``)."""
+    from mosab.agents.checkpoint_io import shipped_dir
+
+    name = name or arm
+    path = Path(out).expanduser() if out else shipped_dir() / f"{name}.pt"
+    run_dir = ck_path.parent.parent if ck_path.parent.name == "checkpoints" else None
+    card = card_facts(name, arm, st, run_dir)
+    slim = {"model": st["model"], "config": st["config"], "counters": st.get("counters", {}),
+            "card": json.dumps(card, sort_keys=True)}
+    io.atomic_write(path, lambda p: torch.save(slim, p))
+    io.write_text(path.with_suffix(".yaml"), st["config"])
+    io.write_text(path.with_suffix(".md"), card_markdown(card))
+    return {"out": str(path), "format": "checkpoint", "checkpoint": str(ck_path), "name": name,
+            "bytes": path.stat().st_size, "card": str(path.with_suffix(".md"))}
+
+
+def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:
+    """What the card says, from the checkpoint and, when it has one, its run folder."""
+    counters = st.get("counters", {})
+    facts: dict = {"name": name, "arm": arm, "env_steps": counters.get("env_steps"),
+                   "updates": counters.get("updates"), "run": str(run_dir) if run_dir else None}
+    if run_dir is None:
+        return facts
+    info = _json(run_dir / "run.json") or {}
+    argv = [a for a in info.get("argv", [])[1:] if not a.startswith(("hydra.run.dir=", "command="))]
+    facts["command"] = "mosab " + " ".join(argv) if argv else None
+    facts["commit"] = (info.get("git") or {}).get("commit")
+    facts["resumed"] = len(list(run_dir.glob("resume-*.json")))
+    metrics = run_dir / "metrics.csv"
+    if metrics.is_file():  # the training's own time (collection + updates), without periodic evaluations
+        import pandas as pd
+
+        m = pd.read_csv(metrics)
+        m = m[m["env_steps"] <= (facts["env_steps"] or m["env_steps"].max())]
+        facts["train_wall_h"] = round(float((m["time_collect_s"] + m["time_update_s"]).sum()) / 3600, 2)
+    facts["eval"] = {}
+    for summary in sorted(run_dir.glob("eval/*/summary.json")):
+        s = _json(summary)
+        if s:
+            facts["eval"][summary.parent.name] = {
+                k: s.get(k) for k in ("split", "source", "episodes", "success_avg", "spl_avg", "stochastic")}
+    return facts
+
+
+def card_markdown(c: dict) -> str:
+    lines = [f"# {c['name']}", "", f"A shipped mosab agent (arm `{c['arm']}`). Evaluate it with "
+             f"`mosab eval checkpoint={c['name']}`.", ""]
+    rows = [("env steps", c.get("env_steps")), ("training time (h, collection + updates)", c.get("train_wall_h")),
+            ("command", f"`{c['command']}`" if c.get("command") else None),
+            ("resumed", c.get("resumed")), ("commit", c.get("commit")), ("run folder", c.get("run"))]
+    lines += ["| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in rows if v is not None]
+    evals = c.get("eval") or {}
+    if evals:
+        lines += ["", "| evaluation block | split | episodes | success (%) | SPL (%) | actions |",
+                  "|---|---|---:|---:|---:|---|"]
+        for block, e in evals.items():
+            pct = lambda v: "-" if v is None else f"{100 * v:.1f}"
+            lines.append(f"| {block} | {e.get('source')}/{e.get('split')} | {e.get('episodes')} | "
+                         f"{pct(e.get('success_avg'))} | {pct(e.get('spl_avg'))} | "
+                         f"{'sampled' if e.get('stochastic') else 'deterministic'} |")
+    else:
+        lines += ["", "Not evaluated in its run folder."]
+    return "\n".join(lines) + "\n"
+
+
+def _json(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
