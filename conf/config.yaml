@@ -18,7 +18,8 @@ seed: 0            # drives python, numpy, torch and every environment
 device: cpu
 command: ???       # set by the CLI: `mosab <command>`
 what: null         # the target of `mosab bench <what>` / `mosab show <what>`
-checkpoint: null   # `mosab eval checkpoint=<run dir or file>`: evaluate a trained agent
+checkpoint: null   # `mosab eval checkpoint=<run dir, file or shipped name>`: evaluate a trained agent
+shipped: false     # a learned arm evaluates the shipped agent checkpoints/<arm>.pt instead of training (`make run`)
 
 world:
   num_envs: 16

@@ -1,6 +1,8 @@
 """One arm of a study (the `mosab train` job): train the learned agent, then
 evaluate its best checkpoint on the seen and unseen splits
-(``eval.splits``); a non-learned agent (``agent=sgolam``) is only evaluated.
+(``eval.splits``); a non-learned agent (``agent=sgolam``) is only evaluated, and
+with ``shipped=true`` so is a learned one: the shipped agent named by its arm
+(``checkpoints/<arm>.pt``, :mod:`mosab.ship`).
 
 Each evaluation lands in ``<run>/eval/<block>/`` (episodes.csv, summary.json,
 figures/), which is all :mod:`mosab.report` reads besides ``metrics.csv``.
@@ -21,7 +23,11 @@ def run_arm(cfg, run_dir: Path) -> dict:
 
     set_threads(int(cfg.train.threads))  # baseline arms too: parallel sweep jobs share the cores
     result = {"arm": str(cfg.arm)}
-    if cfg.get("agent") is None:
+    if cfg.get("agent") is None and cfg.get("shipped"):  # evaluate checkpoints/<arm>.pt instead of training
+        from mosab.agents.checkpoint_io import resolve
+
+        result["shipped"] = str(resolve(str(cfg.arm)))  # a clear error if the arm ships no agent
+    elif cfg.get("agent") is None:
         from mosab.train.ppo import run as train
 
         result["train"] = train(cfg, run_dir)
@@ -55,5 +61,5 @@ def eval_config(cfg, run_dir: Path, split: str):
         ev.scenes.split = split
         ev.task = OmegaConf.merge(ev.task, ev.eval.get("task") or {})
         if ev.get("agent") is None:
-            ev.checkpoint = str(run_dir)
+            ev.checkpoint = str(ev.arm) if ev.get("shipped") else str(run_dir)
     return ev

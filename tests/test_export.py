@@ -162,6 +162,24 @@ def test_a_run_ships_as_a_named_agent_that_evaluates_with_no_preset(smoke_run, t
         f"in {shipped})")
 
 
+def test_a_study_arm_with_shipped_true_evaluates_its_shipped_agent_instead_of_training(smoke_run, tmp_path):
+    shipped = tmp_path / "shipped"
+    env = {"MOSAB_CHECKPOINTS": str(shipped)}
+    res = run_mosab("export", f"checkpoint={smoke_run}", "export.format=checkpoint", f"hydra.run.dir={tmp_path / 's'}",
+                    env=env)
+    assert res.returncode == 0 and (shipped / "ours.pt").is_file(), res.stderr[-2000:]  # named by its arm
+    run = tmp_path / "arm"
+    res = run_mosab("train", "shipped=true", "preset=smoke", "scenes.num_scenes=1", "eval.episodes_per_scene=1",
+                    f"hydra.run.dir={run}", env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert not (run / "metrics.csv").exists() and not (run / "checkpoints").exists()  # nothing trained
+    for block in ("seen", "unseen"):
+        assert json.loads((run / "eval" / block / "summary.json").read_text())["agent"] == "checkpoint:ours"
+    res = run_mosab("train", "shipped=true", "+ablation=map_only", "preset=smoke", f"hydra.run.dir={tmp_path / 'm'}",
+                    env=env)
+    assert res.returncode == 2 and "checkpoint='map_only' is neither" in res.stderr and "shipped: ours" in res.stderr
+
+
 def test_an_unknown_format_or_a_missing_checkpoint_is_a_one_line_error(smoke_run, tmp_path):
     res = run_mosab("export", f"checkpoint={smoke_run}", "export.format=tflite", f"hydra.run.dir={tmp_path / 'a'}")
     assert res.returncode == 2
