@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 from hydra import compose, initialize_config_module
@@ -168,13 +169,16 @@ def test_a_study_arm_with_shipped_true_evaluates_its_shipped_agent_instead_of_tr
     res = run_mosab("export", f"checkpoint={smoke_run}", "export.format=checkpoint", f"hydra.run.dir={tmp_path / 's'}",
                     env=env)
     assert res.returncode == 0 and (shipped / "ours.pt").is_file(), res.stderr[-2000:]  # named by its arm
-    run = tmp_path / "arm"
-    res = run_mosab("train", "shipped=true", "preset=smoke", "scenes.num_scenes=1", "eval.episodes_per_scene=1",
-                    f"hydra.run.dir={run}", env=env)
-    assert res.returncode == 0, res.stderr[-2000:]
-    assert not (run / "metrics.csv").exists() and not (run / "checkpoints").exists()  # nothing trained
+    runs = [tmp_path / "arm", tmp_path / "again"]
+    for run in runs:
+        res = run_mosab("train", "shipped=true", "preset=smoke", "scenes.num_scenes=1", "eval.episodes_per_scene=2",
+                        f"hydra.run.dir={run}", env=env)
+        assert res.returncode == 0, res.stderr[-2000:]
+        assert not (run / "metrics.csv").exists() and not (run / "checkpoints").exists()  # nothing trained
     for block in ("seen", "unseen"):
-        assert json.loads((run / "eval" / block / "summary.json").read_text())["agent"] == "checkpoint:ours"
+        assert json.loads((runs[0] / "eval" / block / "summary.json").read_text())["agent"] == "checkpoint:ours"
+        first, again = (pd.read_csv(r / "eval" / block / "episodes.csv") for r in runs)
+        pd.testing.assert_frame_equal(first.drop(columns="time_s"), again.drop(columns="time_s"))  # same seed, same numbers
     res = run_mosab("train", "shipped=true", "+ablation=map_only", "preset=smoke", f"hydra.run.dir={tmp_path / 'm'}",
                     env=env)
     assert res.returncode == 2 and "checkpoint='map_only' is neither" in res.stderr and "shipped: ours" in res.stderr
