@@ -194,6 +194,7 @@ def test_an_unknown_format_or_a_missing_checkpoint_is_a_one_line_error(smoke_run
 
 
 @pytest.mark.parametrize("overrides", [("action=diffdrive_tanh",), ("+ablation=discrete_actions",),
+                                       ("+ablation=forward_only",),
                                        ("+ablation=map_only",), ("+ablation=goal_prediction",),
                                        ("+ablation=head_own_encoder",),
                                        ("encoder=paper", "obs.coarse_px=40", "obs.fine_px=40")],

@@ -387,3 +387,13 @@ def test_head_replay_keeps_the_latest_earlier_samples_and_trains_the_head_on_the
     assert all(s <= current for s in seen[0::2]) and all(s <= earlier for s in seen[1::2])
     with pytest.raises(ConfigError, match="train.head_replay must be >= 0"):
         trainer(tmp_path / "bad", "train.head_replay=-1")
+
+
+@pytest.mark.parametrize("action", ["diffdrive_gaussian", "diffdrive_tanh"])
+def test_forward_only_maps_the_policy_action_onto_forward_speeds(action):
+    from mosab.registry import get
+
+    a = torch.tensor([[-1.0, 0.3], [0.0, -2.0], [1.0, 1.0], [-3.0, 0.0]])
+    forward = get("action", action)(reverse=False).to_env(a)
+    assert torch.equal(forward, torch.tensor([[0.0, 0.3], [0.5, -1.0], [1.0, 1.0], [0.0, 0.0]]))
+    assert torch.equal(get("action", action)().to_env(a), a.clamp(-1, 1))  # the paper: reverse allowed

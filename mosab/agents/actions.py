@@ -43,11 +43,22 @@ class _Action:
 
 
 class _Continuous(_Action):
+    """``reverse=False`` drives forward only: the linear command is (v + 1) / 2 of the
+    clipped policy action, so the policy's neutral output (0) is half speed ahead, not a
+    stop, and forward and backward cannot average out into standing still."""
+
     distribution_class: type
     distribution_kwargs: dict
 
-    def __init__(self, log_std_init: float = 0.0, **_):
+    def __init__(self, log_std_init: float = 0.0, reverse: bool = True, **_):
         self.log_std_init = log_std_init
+        self.reverse = bool(reverse)
+
+    def to_env(self, action: torch.Tensor) -> torch.Tensor:
+        action = action.clamp(-1.0, 1.0)
+        if self.reverse:
+            return action
+        return torch.cat([(action[..., :1] + 1.0) * 0.5, action[..., 1:]], -1)
 
     def actor(self, body, hidden):
         head = TensorDictModule(_ScaleParam(hidden, 2, self.log_std_init), ["actor_hidden"], ["loc", "scale"])
