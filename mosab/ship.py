@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
 
 from mosab import io
 
@@ -48,9 +49,14 @@ def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:
         return facts
     info = _json(run_dir / "run.json") or {}
     argv = [a for a in info.get("argv", [])[1:] if not a.startswith(("hydra.run.dir=", "command="))]
+    total = OmegaConf.select(OmegaConf.create(st["config"]), "train.total_steps")
+    if total is not None:  # a run extended before a resume trains to its config's budget: say that one
+        argv = [a for a in argv if not a.startswith("train.total_steps=")] + [f"train.total_steps={total}"]
     facts["command"] = "mosab " + " ".join(argv) if argv else None
     facts["commit"] = (info.get("git") or {}).get("commit")
-    facts["resumed"] = len(list(run_dir.glob("resume-*.json")))
+    resumes = [_json(f) or {} for f in sorted(run_dir.glob("resume-*.json"))]
+    facts["resumed"] = len(resumes)
+    facts["resume_commits"] = ", ".join(str((r.get("git") or {}).get("commit")) for r in resumes) or None
     metrics = run_dir / "metrics.csv"
     if metrics.is_file():  # the training's own time (collection + updates), without periodic evaluations
         import pandas as pd
@@ -72,7 +78,8 @@ def card_markdown(c: dict) -> str:
              f"`mosab eval checkpoint={c['name']}`.", ""]
     rows = [("env steps", c.get("env_steps")), ("training time (h, collection + updates)", c.get("train_wall_h")),
             ("command", f"`{c['command']}`" if c.get("command") else None),
-            ("resumed", c.get("resumed")), ("commit", c.get("commit")), ("run folder", c.get("run"))]
+            ("resumed", c.get("resumed")), ("commit", c.get("commit")), ("resumed at commits", c.get("resume_commits")),
+            ("run folder", c.get("run"))]
     lines += ["| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in rows if v is not None]
     evals = c.get("eval") or {}
     if evals:
