@@ -104,6 +104,7 @@ def test_window_displacement_is_the_last_10_s_of_the_path(max_steps):
     assert row.window_disp_m == pytest.approx(np.hypot(*(path[-1] - path[start])), abs=1e-4)
     expected = classify_outcomes([row.success == 1], [False], [row.end == "steps"], [row.window_disp_m], 0.3)[0]
     assert row.outcome == expected
+    assert (row.window_v, row.window_w_abs) == pytest.approx((0.6, 0.3))  # the commands of that window
 
 
 def test_spinning_in_place_is_stuck_and_the_collision_limit_is_its_own_outcome():
@@ -112,6 +113,11 @@ def test_spinning_in_place_is_stuck_and_the_collision_limit_is_its_own_outcome()
     spin = run_episodes(_Constant([0.0, 1.0]), task, episodes)
     assert set(spin.outcome) <= {"stuck", "success"} and (spin.outcome == "stuck").sum() >= 3
     assert (spin.loc[spin.outcome == "stuck", "window_disp_m"] < 1e-9).all()
+    stalled = spin[spin.outcome == "stuck"]  # stuck in open space: no collision, v = 0
+    assert (stalled.window_v == 0).all() and (stalled.window_w_abs == 1.0).all() and (stalled.window_collisions == 0).all()
+    pressed = run_episodes(_Constant([1.0, 0.0]), make_task(4, max_steps=400), episodes)
+    pressed = pressed[pressed.outcome == "stuck"]  # straight into a wall: every step of the window collides
+    assert len(pressed) >= 1 and (pressed.window_collisions == 100).all() and (pressed.window_v == 1.0).all()
     task = make_task(4, max_steps=600, max_collisions=0)  # the first collision step ends the episode
     ahead = run_episodes(_Constant([1.0, 0.0]), task, episodes)
     assert (ahead.outcome == "collision_limit").sum() >= 3

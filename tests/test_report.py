@@ -176,6 +176,19 @@ def test_why_episodes_fail_table_is_the_mean_over_seeds_and_old_folders_show_a_d
     assert set(table.arm) == {"ours"}
 
 
+def test_the_failure_table_splits_stuck_robots_pressing_an_obstacle_from_stalled_ones(tmp_path):
+    run = tmp_path / "runs" / "a"
+    _run_folder(run, "ours", 0, ["success", "stuck", "stuck", "timeout_moving"])
+    for block in ("seen", "unseen"):
+        df = pd.read_csv(run / "eval" / block / "episodes.csv")
+        df["window_collisions"] = [0, 100, 0, 30]  # one stuck robot pressed into a wall, one stalled in the open
+        df.to_csv(run / "eval" / block / "episodes.csv", index=False)
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    assert md.count("| Method | Success | Timed out while moving | Stuck | Collision limit | "
+                    "Stuck, of which pressing an obstacle | seeds |") == 2
+    assert md.count("| Ours | 25.0 | 25.0 | 50.0 | 0.0 | 25.0 | 1 |") == 2
+
+
 def test_a_report_of_old_folders_without_outcomes_still_builds(tmp_path):
     for seed in (0, 1):
         _run_folder(tmp_path / "runs" / str(seed), "ours", seed, None)

@@ -62,6 +62,8 @@ class _Run:
         # positions after steps t-W..t in slots t % (W+1): the oldest is the one W steps back
         self.window = max(1, round(stuck_window_s * task.world.config.robot.control_hz))
         self.xy = np.zeros((n, self.window + 1, 2))
+        self.actions = np.zeros((n, self.window + 1, 2))  # the commands that led there (how a robot stalls)
+        self.collisions = np.zeros((n, self.window + 1), np.int64)  # running collision counts
         self.stuck_m = stuck_m
 
     def deal(self, env_ids: np.ndarray) -> None:
@@ -74,6 +76,7 @@ class _Run:
         ids = np.array([s[0] for s in starts])
         task.reset(ids, [s[2] for s in starts])
         self.xy[ids] = task.world.pose[ids, None, :2]  # an episode shorter than the window counts from its start
+        self.collisions[ids] = 0
         for e, i, ep in starts:
             self.episode[e] = i
             self.found_step[e] = -1
@@ -92,7 +95,10 @@ class _Run:
         actions[self.episode < 0] = 0.0
         wanted_before = task.wanted.copy()
         _, terminated, truncated, found_now = task.step(actions, prediction)
-        self.xy[np.arange(task.num_envs), task.steps % (self.window + 1)] = task.world.pose[:, :2]
+        slot = (np.arange(task.num_envs), task.steps % (self.window + 1))
+        self.xy[slot] = task.world.pose[:, :2]
+        self.actions[slot] = actions
+        self.collisions[slot] = task.world.collision_count
         hit = found_now > 0
         self.path_last_find[hit] = task.world.path_length[hit]
         env_hit, goal_hit = np.nonzero(wanted_before & ~task.wanted)
@@ -108,6 +114,18 @@ class _Run:
         """How far slot e's robot got over the last window (straight line, metres)."""
         t, slots = int(self.task.steps[e]), self.window + 1
         return float(np.hypot(*(self.xy[e, t % slots] - self.xy[e, (t + 1) % slots])))
+
+    def window_behaviour(self, e: int) -> dict:
+        """Slot e's mean linear command, mean |angular| command and collisions over the
+        last window (or the episode, if shorter): a stuck robot that presses into a wall
+        collides; one that stalls in open space commands v ~ 0."""
+        t, slots = int(self.task.steps[e]), self.window + 1
+        n = max(1, min(t, self.window))
+        last = (t - np.arange(n)) % slots
+        a = self.actions[e, last]
+        return {"window_v": round(float(a[:, 0].mean()), 4), "window_w_abs": round(float(np.abs(a[:, 1]).mean()), 4),
+                "window_collisions": int(self.collisions[e, t % slots] - self.collisions[e, (t - n) % slots])
+                if t > self.window else int(self.collisions[e, t % slots])}
 
     def finish(self, e: int, terminated: bool, truncated: bool) -> None:
         """Record the row of slot e's episode (and its figure) before the slot is reused."""
@@ -125,7 +143,7 @@ class _Run:
         self.rows.append({"episode": i, "scene": scene, "split": self.split, "k": ep.k, **m,
                           "steps": int(task.steps[e]), "collisions": int(w.collision_count[e]),
                           "path_length": float(w.path_length[e]), "path_last_find": float(self.path_last_find[e]),
-                          "end": end, "outcome": outcome, "window_disp_m": round(disp, 4),
+                          "end": end, "outcome": outcome, "window_disp_m": round(disp, 4), **self.window_behaviour(e),
                           "time_s": time.perf_counter() - self.t0[e]})
         if i in self.figure_set:
             title = f"{scene} ep {i}: {m['num_found']}/{ep.k} found, SPL {m['spl']:.2f}, {int(task.steps[e])} steps"

@@ -17,6 +17,10 @@ PRIVILEGED = ("oracle",)
 #: episodes.csv ``outcome`` values (mosab.eval.metrics.OUTCOMES) -> column titles, in display order
 OUTCOME_TITLES = {"success": "Success", "timeout_moving": "Timed out while moving", "stuck": "Stuck",
                   "collision_limit": "Collision limit"}
+#: the stuck episodes whose robot pressed into an obstacle (>= this many collisions in the
+#: outcome's window, episodes.csv ``window_collisions``); the rest stalled in open space
+PRESSED_COLLISIONS = 10
+PRESSED = ("stuck_pressing", "of which pressing an obstacle")
 
 
 def per_seed(runs: list[RunRecord], block: str, metric: str, ks: list[int]) -> pd.DataFrame:
@@ -160,6 +164,12 @@ def outcome_table(arms: dict[str, list[RunRecord]], blocks: list[str]) -> pd.Dat
             for outcome in OUTCOME_TITLES if fracs else ():
                 rows.append({"arm": arm, "block": block, "outcome": outcome,
                              "mean": float(np.mean([f.get(outcome, 0.0) for f in fracs])), "seeds": len(fracs)})
+            pressed = [((df["outcome"] == "stuck") & (df["window_collisions"] >= PRESSED_COLLISIONS)).mean()
+                       for df in (r.evals.get(block) for r in runs)
+                       if df is not None and "window_collisions" in df and len(df)]
+            if pressed:
+                rows.append({"arm": arm, "block": block, "outcome": PRESSED[0], "mean": float(np.mean(pressed)),
+                             "seeds": len(pressed)})
     return pd.DataFrame(rows, columns=["arm", "block", "outcome", "mean", "seeds"])
 
 
@@ -169,11 +179,12 @@ def markdown_outcomes(outcomes: pd.DataFrame, block: str, labels: dict[str, str]
     sub = outcomes[outcomes.block == block]
     if sub.empty:
         return ""
-    lines = ["| Method | " + " | ".join(OUTCOME_TITLES.values()) + " | seeds |",
-             "|---|" + "---:|" * (len(OUTCOME_TITLES) + 1)]
+    titles = {**OUTCOME_TITLES, PRESSED[0]: f"Stuck, {PRESSED[1]}"} if (sub.outcome == PRESSED[0]).any() \
+        else OUTCOME_TITLES
+    lines = ["| Method | " + " | ".join(titles.values()) + " | seeds |", "|---|" + "---:|" * (len(titles) + 1)]
     for arm in labels:
         rows = sub[sub.arm == arm].set_index("outcome")
-        cells = [f"{100 * rows.loc[o, 'mean']:.1f}" if o in rows.index else "–" for o in OUTCOME_TITLES]
+        cells = [f"{100 * rows.loc[o, 'mean']:.1f}" if o in rows.index else "–" for o in titles]
         seeds = str(int(rows["seeds"].max())) if len(rows) else "–"
         lines.append(f"| {labels[arm]} | " + " | ".join([*cells, seeds]) + " |")
     return "\n".join(lines)
