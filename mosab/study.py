@@ -42,6 +42,8 @@ def evaluate_splits(cfg, run_dir: Path) -> dict:
     from mosab.eval.evaluate import evaluate
 
     splits = OmegaConf.to_container(cfg.eval.splits, resolve=True) or {}
+    if isinstance(splits, dict):  # a block set to null is left out (a config cannot delete a merged key)
+        splits = {block: split for block, split in splits.items() if split is not None}
     if not isinstance(splits, dict) or not splits:
         raise ConfigError("eval.splits must map block names to scene splits, e.g. {seen: train, unseen: test}")
     out = {}

@@ -179,6 +179,10 @@ def test_a_study_arm_with_shipped_true_evaluates_its_shipped_agent_instead_of_tr
         assert json.loads((runs[0] / "eval" / block / "summary.json").read_text())["agent"] == "checkpoint:ours"
         first, again = (pd.read_csv(r / "eval" / block / "episodes.csv") for r in runs)
         pd.testing.assert_frame_equal(first.drop(columns="time_s"), again.drop(columns="time_s"))  # same seed, same numbers
+    one = tmp_path / "unseen-only"
+    res = run_mosab("train", "shipped=true", "preset=smoke", "scenes.num_scenes=1", "eval.episodes_per_scene=1",
+                    "eval.splits.seen=null", f"hydra.run.dir={one}", env=env)
+    assert res.returncode == 0 and sorted(p.name for p in (one / "eval").iterdir()) == ["unseen"], res.stderr[-2000:]
     res = run_mosab("train", "shipped=true", "+ablation=map_only", "preset=smoke", f"hydra.run.dir={tmp_path / 'm'}",
                     env=env)
     assert res.returncode == 2 and "checkpoint='map_only' is neither" in res.stderr and "shipped: ours" in res.stderr

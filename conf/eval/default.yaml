@@ -22,5 +22,5 @@ stuck_m: 0.3             # metres; > 0
 # has one block per split.  `task` overrides the training task for these
 # evaluations, e.g. {k_max: 6, max_steps: 3500} for the paper's protocol.
 after_train: true
-splits: {seen: train, unseen: test}   # block name -> scenes.split
+splits: {seen: train, unseen: test}   # block name -> scenes.split (null: leave the block out)
 task: {}

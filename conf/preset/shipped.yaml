@@ -8,7 +8,7 @@ defaults:
   - quickstart
 shipped: true
 eval:
-  splits: {unseen: test}
+  splits: {seen: null, unseen: test}   # null: the seen block is left out
   task: {k_max: 6, max_steps: 3500}
 report:
   name: quickstart
