@@ -17,6 +17,8 @@ model:
     hidden:
     - 256
     - 128
+    mapped_weight: 1.0
+    encoder: shared
     state_slots:
     - pred_history
     - pose_var
@@ -27,10 +29,12 @@ model:
   action:
     name: diffdrive_gaussian
     log_std_init: -1.0
+    reverse: false
   fusion: late
   hidden: 64
   map_proj: 32
   critic_map_grad: true
+  init: null
 curriculum:
   name: paper
   start: 0.16
@@ -48,6 +52,7 @@ eval:
   seed: 1000
   num_envs: null
   stochastic: false
+  ground_truth_direction: false
   action_scale: 1.0
   inflate_m: 0.0
   temperature: 1.0
@@ -61,12 +66,13 @@ eval:
     seen: train
     unseen: test
   task: {}
-arm: ours
+arm: forward_only
 seed: 0
 device: cpu
 command: train
 what: null
 checkpoint: null
+shipped: false
 world:
   num_envs: 16
   cell_m: 0.033
@@ -110,6 +116,7 @@ task:
   max_steps: 1000
   history: 16
   direction_label: waypoint
+  gt_kappa: null
 obs:
   coarse_px: 64
   coarse_m: 14.784
@@ -118,7 +125,7 @@ obs:
   trace_radius_m: 0.065
   palette: {}
 train:
-  total_steps: 1998848
+  total_steps: 606208
   num_envs: 16
   rollout_steps: 256
   minibatch: 512
@@ -132,6 +139,8 @@ train:
   gamma: 0.99
   gae_lambda: 0.95
   reward_scale: 1.0
+  head_mirror: false
+  head_replay: 0
   bf16: true
   channels_last: true
   fused_adam: true
@@ -159,6 +168,10 @@ bench:
     budget: default
     epochs: null
     lr: 0.0005
+    save: null
+    augment: none
+    train_scenes: null
+    cache: null
 show:
   out: reports/world
   scenes: 4
@@ -175,3 +188,10 @@ report:
   paired_resamples: 2000
   seed: 0
   trajectories: 4
+export:
+  format: torch_export
+  out: null
+  name: null
+  action_scale: 0.55
+  temperature: 0.1
+  inflate_m: 0.05

@@ -1,5 +1,5 @@
 # @package model.action
-# The paper: diagonal Gaussian on (v, w), clipped to [-1, 1] by the env.
+# Diagonal Gaussian on (v, w) with a state-independent std (the paper), clipped to [-1, 1].
 name: diffdrive_gaussian
 log_std_init: 0.0
-reverse: true     # false: forward only, linear command (v + 1) / 2 (+ablation=forward_only)
+reverse: false    # forward only: the linear command is (v + 1) / 2 (reports/learning: forward_only vs ours); true: the paper's [-1, 1] (+ablation=reverse)

@@ -1,4 +1,4 @@
 # @package model.action
 name: diffdrive_tanh
 log_std_init: 0.0
-reverse: true     # false: forward only, linear command (v + 1) / 2 (+ablation=forward_only)
+reverse: false    # forward only: the linear command is (v + 1) / 2 (reports/learning: forward_only vs ours); true: the paper's [-1, 1] (+ablation=reverse)

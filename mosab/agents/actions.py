@@ -43,9 +43,11 @@ class _Action:
 
 
 class _Continuous(_Action):
-    """``reverse=False`` drives forward only: the linear command is (v + 1) / 2 of the
-    clipped policy action, so the policy's neutral output (0) is half speed ahead, not a
-    stop, and forward and backward cannot average out into standing still."""
+    """``reverse=False`` (the config's default) drives forward only: the linear command
+    is (v + 1) / 2 of the clipped policy action, so the policy's neutral output (0) is
+    half speed ahead, not a stop, and forward and backward cannot average out into
+    standing still. ``reverse=True`` is the paper's [-1, 1], and what a checkpoint
+    whose config predates the key gets."""
 
     distribution_class: type
     distribution_kwargs: dict
