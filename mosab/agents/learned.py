@@ -23,6 +23,14 @@ def with_checkpoint_settings(cfg):
     """``cfg`` with its checkpoint's :data:`ADOPTED_KEYS`, so that ``mosab eval
     checkpoint=<x>`` needs no preset; the scenes, episodes and eval keys stay the caller's."""
     ck_cfg = checkpoint_io.config(checkpoint_io.load(checkpoint_io.resolve(cfg.checkpoint)))
+    clash = [k for k in _command_line_keys() if k.startswith(tuple(f"{a}." for a in ADOPTED_KEYS) + ADOPTED_KEYS)
+             and OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)]
+    if clash:
+        from mosab.errors import ConfigError
+
+        raise ConfigError("checkpoint and evaluation config differ in: " + ", ".join(
+            f"{k} ({OmegaConf.select(ck_cfg, k)} vs {OmegaConf.select(cfg, k)})" for k in clash) +
+            "; a checkpoint brings its own model, obs and label settings: drop the override")
     out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     for key in ADOPTED_KEYS:
         value = OmegaConf.select(ck_cfg, key)
@@ -89,6 +97,17 @@ def inflate_obstacles(crops: np.ndarray, palette, radius_px: float) -> np.ndarra
         grown = cv2.dilate(is_obst[n].astype(np.uint8), kernel).astype(bool) & free[n]
         out[n][grown] = palette.wall
     return np.ascontiguousarray(out.transpose(0, 3, 1, 2))
+
+
+def _command_line_keys() -> list[str]:
+    """The keys this Hydra job's command line set (none outside a Hydra job)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        overrides = HydraConfig.get().overrides.task
+    except ValueError:  # not inside a Hydra job (the API)
+        return []
+    return [o.split("=", 1)[0].lstrip("+~") for o in overrides if "=" in o]
 
 
 def load_agent(cfg, task) -> LearnedAgent:
