@@ -26,17 +26,21 @@ def with_checkpoint_settings(cfg):
     clash = [k for k in _command_line_keys() if k.startswith(tuple(f"{a}." for a in ADOPTED_KEYS) + ADOPTED_KEYS)
              and OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)]
     if clash:
-        from mosab.errors import ConfigError
-
-        raise ConfigError("checkpoint and evaluation config differ in: " + ", ".join(
-            f"{k} ({OmegaConf.select(ck_cfg, k)} vs {OmegaConf.select(cfg, k)})" for k in clash) +
-            "; a checkpoint brings its own model, obs and label settings: drop the override")
+        raise _mismatch(ck_cfg, cfg, clash, "; a checkpoint brings its own model, obs and label settings: drop the override")
     out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     for key in ADOPTED_KEYS:
         value = OmegaConf.select(ck_cfg, key)
         if value is not None:
             OmegaConf.update(out, key, value, merge=False, force_add=True)
     return out
+
+
+def _mismatch(ck_cfg, cfg, keys, hint: str = ""):
+    """The one-line error for the ``keys`` on which a checkpoint and an evaluation disagree."""
+    from mosab.errors import ConfigError
+
+    return ConfigError("checkpoint and evaluation config differ in: " + ", ".join(
+        f"{k} ({OmegaConf.select(ck_cfg, k)} vs {OmegaConf.select(cfg, k)})" for k in keys) + hint)
 
 
 class LearnedAgent:
@@ -119,10 +123,7 @@ def load_agent(cfg, task) -> LearnedAgent:
             and not (k == "model" and cfg.get("model") is None)]
     diff = [k for k in diff if k != "model"]  # the model comes from the checkpoint itself
     if diff:
-        from mosab.errors import ConfigError
-
-        raise ConfigError("checkpoint and evaluation config differ in: " + ", ".join(
-            f"{k} ({OmegaConf.select(ck_cfg, k)} vs {OmegaConf.select(cfg, k)})" for k in diff))
+        raise _mismatch(ck_cfg, cfg, diff)
     model = checkpoint_io.load_model(st, task)
     ev = cfg.eval
     return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
