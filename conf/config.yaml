@@ -60,6 +60,7 @@ task:                    # episodes, found rule, rewards, episode ends (paper va
   reward_found: 10.0
   reward_time: -0.0025
   reward_distance_weight: 1.0
+  reward_distance: signed         # the paper; new_best: only getting closer than ever on this leg is rewarded (+ablation=new_best_progress)
   reward_collision: -0.1          # the paper; its code used -0.15
   max_collisions: 600
   max_steps: 3500

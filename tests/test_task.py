@@ -133,6 +133,28 @@ def test_no_reward_jump_when_the_closest_target_changes():
     assert 0 in closest and 1 in closest
 
 
+def test_new_best_progress_rewards_only_getting_closer_than_ever():
+    # target 1.5 m behind the robot (never found): drive 1 m away, turn round, drive back past the start
+    ep = Episode(0, (2.5, 2.0, 0.0), (0,), ((1.0, 2.0),))
+    signed, best = (task_in(room(), ep, found_dist_m=0.01, reward_distance=mode) for mode in ("signed", "new_best"))
+    plan = [([1.0, 0.0], 20), ([0.0, 1.0], 32), ([1.0, 0.0], 40)]
+    r_signed, r_best, dist = [], [], []
+    for action, steps in plan:
+        r_signed += [r[0][0] for r in drive(signed, action, steps)]
+        r_best += [r[0][0] for r in drive(best, action, steps)]
+        dist += [best.dist[0, 0]]
+    progress = np.array(r_best) + 0.0025
+    assert (progress >= -1e-9).all()  # moving away costs nothing
+    assert progress[:20] == pytest.approx(0.0, abs=1e-9) and min(r_signed[:20]) < -0.04  # the paper's reward penalises it
+    start_d = 1.5
+    closest = min(start_d, best.dist[0, 0])
+    assert progress.sum() == pytest.approx(start_d - closest, abs=0.02)  # rewarded once, for the new ground only
+    assert best.dist[0, 0] < start_d - 0.3  # it did get closer than at the start
+    assert np.array_equal(signed.world.pose, best.world.pose)  # the reward changes nothing else
+    with pytest.raises(ConfigError, match="reward_distance must be"):
+        TaskConfig(reward_distance="clipped")
+
+
 def test_collision_penalty_and_termination():
     t = task_in(room(), Episode(0, (5.5, 2.0, 0.0), (0,), ((1.0, 2.0),)), max_collisions=3,
                 reward_collision=-0.15)

@@ -20,6 +20,9 @@ class TaskConfig:
     reward_found: float = 10.0
     reward_time: float = -0.0025
     reward_distance_weight: float = 1.0  # times the decrease of geodesic distance to the closest target
+    #: "signed" (the paper): any decrease is rewarded and any increase penalised; "new_best": only
+    #: getting closer than ever before on this leg (since the start or the last find) is rewarded
+    reward_distance: str = "signed"
     reward_collision: float = -0.1  # per collision step (the paper's code used -0.15)
     max_collisions: int = 600  # more collision steps -> terminated (failure)
     max_steps: int = 3500  # truncated
@@ -44,6 +47,7 @@ class TaskConfig:
             (self.max_collisions >= 0 and self.max_steps >= 1, "max_collisions >= 0 and max_steps >= 1"),
             (self.history >= 1, "history must be >= 1"),
             (self.direction_label in ("waypoint", "goal"), "direction_label must be 'waypoint' or 'goal'"),
+            (self.reward_distance in ("signed", "new_best"), "reward_distance must be 'signed' or 'new_best'"),
             (self.gt_kappa is None or self.gt_kappa > 0, "gt_kappa must be null (one-hot) or > 0"),
         ]
         for ok, msg in checks:

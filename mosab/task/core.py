@@ -67,6 +67,7 @@ class SearchTask:
         self.steps = np.zeros(n, np.int64)
         self.num_found = np.zeros(n, np.int64)
         self.dist = np.zeros((n, g), np.float64)  # geodesic robot -> each goal, this step
+        self.best = np.zeros(n)  # closest the robot has come to the remaining targets on this leg
         self.ref_optimal = np.zeros(n)  # shortest open tour through all targets (SPL)
         self.ref_greedy = np.zeros(n)  # nearest-first tour (SPL_greedy)
         #: per env, geodesic legs of its episode: d0 [k] start -> target, D [k, k] target -> target
@@ -112,6 +113,7 @@ class SearchTask:
         self.prev_action[env_ids] = 0.0
         self.collided[env_ids] = False
         self.dist[env_ids] = w.goal_distances()[env_ids]
+        self.best[env_ids] = self._closest_remaining()[env_ids]
         self._update_labels()
 
     def _start(self, e: int, ep: Episode) -> None:
@@ -138,7 +140,7 @@ class SearchTask:
 
     # -- state (checkpoints) ------------------------------------------------------
     #: per-env arrays that change while stepping (the rest is derived on load)
-    _STATE = ("wanted", "steps", "num_found", "pred_episode", "prev_action", "collided")
+    _STATE = ("wanted", "steps", "num_found", "pred_episode", "prev_action", "collided", "best")
 
     def state_dict(self) -> dict:
         """The exact state of every env as numpy arrays and plain values: world, map,
@@ -168,12 +170,15 @@ class SearchTask:
                 self.category[e, : len(cats)] = cats
                 self.k[e] = ep.k
                 self._set_legs(e, ep)
+        self.dist = w.goal_distances().astype(np.float64)  # as the last step or reset left them
         for k in self._STATE:
-            getattr(self, k)[:] = st[k]
+            if k in st:
+                getattr(self, k)[:] = st[k]
+        if "best" not in st:  # a state saved before the new_best reward existed
+            self.best[:] = self._closest_remaining()
         pred = st.get("prediction")
         self._prediction = None if pred is None else np.asarray(pred, np.float32)
         self.rng.bit_generator.state = st["rng"]
-        self.dist = w.goal_distances().astype(np.float64)  # as the last step or reset left them
         self._update_labels()
 
     # -- stepping ---------------------------------------------------------------
@@ -201,10 +206,14 @@ class SearchTask:
         self.num_found += found_now
         # potential on the closest *remaining* target, before and after: no jump on a switch or a find
         d_prev = np.where(self.wanted, self.dist, np.inf).min(1)
-        d_now = np.where(self.wanted, dist, np.inf).min(1)
-        both = np.isfinite(d_prev) & np.isfinite(d_now)
-        progress = np.subtract(d_prev, d_now, out=np.zeros(self.num_envs), where=both)
         self.dist = dist
+        d_now = self._closest_remaining()
+        both = np.isfinite(d_prev) & np.isfinite(d_now)
+        if c.reward_distance == "new_best":  # moving away costs nothing; a find starts a new leg
+            d_prev = np.where(found_now > 0, d_now, self.best)
+            both &= d_now < d_prev
+        progress = np.subtract(d_prev, d_now, out=np.zeros(self.num_envs), where=both)
+        self.best = np.where(found_now > 0, d_now, np.minimum(self.best, d_now))
         reward = (c.reward_found * found_now + c.reward_time + c.reward_distance_weight * progress
                   + c.reward_collision * self.collided)
         self.history.push(prediction, w.pose[:, :2], self.collided)
@@ -214,6 +223,10 @@ class SearchTask:
         truncated = ~terminated & (self.steps >= c.max_steps)
         self._update_labels()
         return reward.astype(np.float32), terminated, truncated, found_now
+
+    def _closest_remaining(self) -> np.ndarray:
+        """[N] geodesic distance to the closest still-wanted target (inf when none is left)."""
+        return np.where(self.wanted, self.dist, np.inf).min(1)
 
     def success(self) -> np.ndarray:
         return self.num_found >= self.k
