@@ -193,7 +193,7 @@ def export(cfg) -> dict:
     if cfg.get("checkpoint") in (None, ""):
         raise ConfigError("mosab export needs checkpoint=<run dir, checkpoint file or shipped name>")
     src = Path(str(cfg.checkpoint)).expanduser()
-    ck_path = checkpoint_io.resolve(src)  # a bare name is a shipped agent
+    ck_path = checkpoint_io.of(cfg)  # a bare name is a shipped agent
     if not ck_path.exists():
         raise ConfigError(f"checkpoint={str(src)!r} does not exist; pass a training run folder, a "
                           f"checkpoints/*.pt file or a shipped agent's name")

@@ -231,3 +231,18 @@ def test_every_action_parametrisation_and_head_exports_like_the_agent(tmp_path, 
         np.testing.assert_allclose(pred.numpy(), 1 / 12)
     else:
         np.testing.assert_allclose(pred.numpy(), np.concatenate(rec["prediction"]), atol=1e-5)
+
+
+def test_a_run_folders_checkpoint_is_its_best_or_its_latest_as_eval_pick_says(tmp_path):
+    from mosab.errors import ConfigError
+
+    (tmp_path / "checkpoints").mkdir()
+    for name in ("best", "latest"):
+        (tmp_path / "checkpoints" / f"{name}.pt").touch()
+    assert checkpoint_io.resolve(tmp_path).name == "best.pt"
+    assert checkpoint_io.of(OmegaConf.create({"checkpoint": str(tmp_path), "eval": {"pick": "latest"}})).name == "latest.pt"
+    assert checkpoint_io.of(OmegaConf.create({"checkpoint": str(tmp_path)})).name == "best.pt"
+    (tmp_path / "checkpoints" / "best.pt").unlink()  # no periodic evaluation: the latest
+    assert checkpoint_io.resolve(tmp_path).name == "latest.pt"
+    with pytest.raises(ConfigError, match="eval.pick='final' is not a checkpoint of a run folder; use one of best, latest"):
+        checkpoint_io.resolve(tmp_path, "final")

@@ -3,6 +3,7 @@ episodes_per_scene: 75   # the paper: 75, k spread evenly over k_min..k_max
 k: null                  # an int: every episode has exactly k targets
 seed: 1000               # seeds the fixed episode sets (independent of `seed`)
 num_envs: null           # envs stepped together; null = world.num_envs
+pick: best               # a run folder's checkpoint: best (chosen by the periodic evaluation's few episodes) or latest
 stochastic: false        # learned agents: sample actions instead of the mean
 ground_truth_direction: false  # learned agents: a diagnostic, not the protocol: show the policy the true direction (a perfect predictor)
 # Deployment knobs of the paper's real-robot test (action_scale 0.55, inflate_m

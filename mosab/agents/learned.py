@@ -22,7 +22,7 @@ ADOPTED_KEYS = ("model", "obs", "task.num_categories", "task.history", "world.ge
 def with_checkpoint_settings(cfg):
     """``cfg`` with its checkpoint's :data:`ADOPTED_KEYS`, so that ``mosab eval
     checkpoint=<x>`` needs no preset; the scenes, episodes and eval keys stay the caller's."""
-    ck_cfg = checkpoint_io.config(checkpoint_io.load(checkpoint_io.resolve(cfg.checkpoint)))
+    ck_cfg = checkpoint_io.config(checkpoint_io.load(checkpoint_io.of(cfg)))
     clash = [k for k in _command_line_keys() if k.startswith(tuple(f"{a}." for a in ADOPTED_KEYS) + ADOPTED_KEYS)
              and OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)]
     if clash:
@@ -117,7 +117,7 @@ def _command_line_keys() -> list[str]:
 def load_agent(cfg, task) -> LearnedAgent:
     """The agent of ``cfg.checkpoint`` (a run folder or a file), built with the
     checkpoint's own model config; the evaluation's obs/task must match it."""
-    st = checkpoint_io.load(checkpoint_io.resolve(cfg.checkpoint))
+    st = checkpoint_io.load(checkpoint_io.of(cfg))
     ck_cfg = checkpoint_io.config(st)
     diff = [k for k in ARCH_KEYS if OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)
             and not (k == "model" and cfg.get("model") is None)]

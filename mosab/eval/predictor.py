@@ -288,7 +288,7 @@ def run(cfg) -> dict:
     if cfg.get("checkpoint") is not None:
         from mosab.agents import checkpoint_io
 
-        st = checkpoint_io.load(checkpoint_io.resolve(cfg.checkpoint))
+        st = checkpoint_io.load(checkpoint_io.of(cfg))
         ck_cfg = checkpoint_io.config(st)
         ck = _new_model(ck_cfg, train, num_bins, hist, cats)
         ck.modules().load_state_dict(st["model"])
