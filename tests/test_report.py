@@ -182,11 +182,18 @@ def test_the_failure_table_splits_stuck_robots_pressing_an_obstacle_from_stalled
     for block in ("seen", "unseen"):
         df = pd.read_csv(run / "eval" / block / "episodes.csv")
         df["window_collisions"] = [0, 100, 0, 30]  # one stuck robot pressed into a wall, one stalled in the open
+        df["window_v"] = [0.6, 0.0, -0.02, 0.5]  # the one in the open stands still
         df.to_csv(run / "eval" / block / "episodes.csv", index=False)
     md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
     assert md.count("| Method | Success | Timed out while moving | Stuck | Collision limit | "
-                    "Stuck, of which pressing an obstacle | seeds |") == 2
-    assert md.count("| Ours | 25.0 | 25.0 | 50.0 | 0.0 | 25.0 | 1 |") == 2
+                    "Stuck, of which pressing an obstacle | Stuck, of which standing still in open space | seeds |") == 2
+    assert md.count("| Ours | 25.0 | 25.0 | 50.0 | 0.0 | 25.0 | 25.0 | 1 |") == 2
+    for block in ("seen", "unseen"):  # a stuck robot circling in the open is in neither sub-column
+        df = pd.read_csv(run / "eval" / block / "episodes.csv")
+        df["window_v"] = [0.6, 0.0, 0.4, 0.5]
+        df.to_csv(run / "eval" / block / "episodes.csv", index=False)
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    assert md.count("| Ours | 25.0 | 25.0 | 50.0 | 0.0 | 25.0 | 0.0 | 1 |") == 2
 
 
 def test_a_report_of_old_folders_without_outcomes_still_builds(tmp_path):

@@ -18,7 +18,7 @@ from mosab import io
 from mosab.errors import ConfigError
 from mosab.report import plots
 from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs
-from mosab.report.tables import (TABLE_METRICS, markdown_outcomes, markdown_paired, markdown_table, outcome_table,
+from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, markdown_outcomes, markdown_paired, markdown_table, outcome_table,
                                  paired_rows, summary_table)
 
 #: display names and the paper's row order; other arms follow, sorted
@@ -102,7 +102,9 @@ def render(name, arms, labels, blocks, summary, paired, reference, images, out_d
             lines += [f"**Why episodes fail** on {block} apartments (% of episodes, mean over seeds): all targets "
                       "found; the step limit while still moving; the step limit after getting less than "
                       "`eval.stuck_m` (straight line) over the last `eval.stuck_window_s` seconds (stuck); more "
-                      "than `task.max_collisions` collision steps."
+                      "than `task.max_collisions` collision steps. Of the stuck ones: pressing an obstacle (at "
+                      f"least {PRESSED_COLLISIONS} collision steps in that window), and standing still in open "
+                      f"space (fewer collisions, mean linear command below {STILL_V} of its range)."
                       + (" – = evaluated before outcomes were recorded." if "| – |" in fail else ""), "", fail, ""]
     lines += ["## Figures", ""]
     captions = {"curves": "Learning curves", "by_k": "Success by number of objects (95% CI over seeds)",

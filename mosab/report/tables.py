@@ -20,7 +20,21 @@ OUTCOME_TITLES = {"success": "Success", "timeout_moving": "Timed out while movin
 #: the stuck episodes whose robot pressed into an obstacle (>= this many collisions in the
 #: outcome's window, episodes.csv ``window_collisions``); the rest stalled in open space
 PRESSED_COLLISIONS = 10
-PRESSED = ("stuck_pressing", "of which pressing an obstacle")
+#: ... and, of those in open space, the ones standing still: mean linear command over the
+#: window (``window_v``, of the world's [-1, 1]) below this; a learnt stop, or forward and back in turn
+STILL_V = 0.1
+#: the stuck episodes' sub-columns: outcome key -> title
+STUCK_SPLITS = {"stuck_pressing": "of which pressing an obstacle",
+                "stuck_still": "of which standing still in open space"}
+
+
+def _stuck_split(df: pd.DataFrame, key: str) -> pd.Series | None:
+    """Per episode: stuck and in the sub-column ``key`` (None: the columns it needs are missing)."""
+    if "window_collisions" not in df or (key == "stuck_still" and "window_v" not in df):
+        return None
+    pressing = df["window_collisions"] >= PRESSED_COLLISIONS
+    sel = pressing if key == "stuck_pressing" else ~pressing & (df["window_v"].abs() < STILL_V)
+    return (df["outcome"] == "stuck") & sel
 
 
 def per_seed(runs: list[RunRecord], block: str, metric: str, ks: list[int]) -> pd.DataFrame:
@@ -164,12 +178,12 @@ def outcome_table(arms: dict[str, list[RunRecord]], blocks: list[str]) -> pd.Dat
             for outcome in OUTCOME_TITLES if fracs else ():
                 rows.append({"arm": arm, "block": block, "outcome": outcome,
                              "mean": float(np.mean([f.get(outcome, 0.0) for f in fracs])), "seeds": len(fracs)})
-            pressed = [((df["outcome"] == "stuck") & (df["window_collisions"] >= PRESSED_COLLISIONS)).mean()
-                       for df in (r.evals.get(block) for r in runs)
-                       if df is not None and "window_collisions" in df and len(df)]
-            if pressed:
-                rows.append({"arm": arm, "block": block, "outcome": PRESSED[0], "mean": float(np.mean(pressed)),
-                             "seeds": len(pressed)})
+            for key in STUCK_SPLITS:
+                split = [sel.mean() for df in (r.evals.get(block) for r in runs)
+                         if df is not None and len(df) and (sel := _stuck_split(df, key)) is not None]
+                if split:
+                    rows.append({"arm": arm, "block": block, "outcome": key, "mean": float(np.mean(split)),
+                                 "seeds": len(split)})
     return pd.DataFrame(rows, columns=["arm", "block", "outcome", "mean", "seeds"])
 
 
@@ -179,8 +193,7 @@ def markdown_outcomes(outcomes: pd.DataFrame, block: str, labels: dict[str, str]
     sub = outcomes[outcomes.block == block]
     if sub.empty:
         return ""
-    titles = {**OUTCOME_TITLES, PRESSED[0]: f"Stuck, {PRESSED[1]}"} if (sub.outcome == PRESSED[0]).any() \
-        else OUTCOME_TITLES
+    titles = {**OUTCOME_TITLES, **{k: f"Stuck, {t}" for k, t in STUCK_SPLITS.items() if (sub.outcome == k).any()}}
     lines = ["| Method | " + " | ".join(titles.values()) + " | seeds |", "|---|" + "---:|" * (len(titles) + 1)]
     for arm in labels:
         rows = sub[sub.arm == arm].set_index("outcome")
