@@ -1,5 +1,5 @@
 """One arm of a study (the `mosab train` job): train the learned agent, then
-evaluate its best checkpoint on the seen and unseen splits
+evaluate its checkpoint (``eval.pick``: the latest by default) on the seen and unseen splits
 (``eval.splits``); a non-learned agent (``agent=sgolam``) is only evaluated, and
 with ``shipped=true`` so is a learned one: the shipped agent named by its arm
 (``checkpoints/<arm>.pt``, :mod:`mosab.ship`).

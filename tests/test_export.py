@@ -240,8 +240,8 @@ def test_a_run_folders_checkpoint_is_its_best_or_its_latest_as_eval_pick_says(tm
     for name in ("best", "latest"):
         (tmp_path / "checkpoints" / f"{name}.pt").touch()
     assert checkpoint_io.resolve(tmp_path).name == "best.pt"
-    assert checkpoint_io.of(OmegaConf.create({"checkpoint": str(tmp_path), "eval": {"pick": "latest"}})).name == "latest.pt"
-    assert checkpoint_io.of(OmegaConf.create({"checkpoint": str(tmp_path)})).name == "best.pt"
+    assert checkpoint_io.of(OmegaConf.create({"checkpoint": str(tmp_path), "eval": {"pick": "best"}})).name == "best.pt"
+    assert checkpoint_io.of(OmegaConf.create({"checkpoint": str(tmp_path)})).name == "latest.pt"  # the default
     (tmp_path / "checkpoints" / "best.pt").unlink()  # no periodic evaluation: the latest
     assert checkpoint_io.resolve(tmp_path).name == "latest.pt"
     with pytest.raises(ConfigError, match="eval.pick='final' is not a checkpoint of a run folder; use one of best, latest"):

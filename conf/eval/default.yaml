@@ -3,7 +3,10 @@ episodes_per_scene: 75   # the paper: 75, k spread evenly over k_min..k_max
 k: null                  # an int: every episode has exactly k targets
 seed: 1000               # seeds the fixed episode sets (independent of `seed`)
 num_envs: null           # envs stepped together; null = world.num_envs
-pick: best               # a run folder's checkpoint: best (chosen by the periodic evaluation's few episodes) or latest
+# A run folder's checkpoint: latest, or best (the one the periodic evaluation scored highest;
+# on the CPU preset its 24 episodes cannot tell checkpoints apart, and over 8 runs best.pt
+# scored 21.5% unseen against the latest's 27.1%: see README "Learning")
+pick: latest
 stochastic: false        # learned agents: sample actions instead of the mean
 ground_truth_direction: false  # learned agents: a diagnostic, not the protocol: show the policy the true direction (a perfect predictor)
 # Deployment knobs of the paper's real-robot test (action_scale 0.55, inflate_m

@@ -73,7 +73,7 @@ def resolve(path: str | Path, prefer: str = "best") -> Path:
 
 def of(cfg) -> Path:
     """The checkpoint file ``cfg.checkpoint`` names, a run folder's taken as ``eval.pick`` says."""
-    return resolve(cfg.checkpoint, prefer=str(OmegaConf.select(cfg, "eval.pick", default="best")))
+    return resolve(cfg.checkpoint, prefer=str(OmegaConf.select(cfg, "eval.pick", default="latest")))
 
 
 def config(st: dict):
