@@ -18,8 +18,8 @@ from mosab import io
 from mosab.errors import ConfigError
 from mosab.report import plots
 from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs
-from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, markdown_outcomes, markdown_paired, markdown_table, outcome_table,
-                                 paired_rows, summary_table)
+from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, markdown_outcomes, markdown_paired,
+                                 markdown_table, outcome_table, paired_rows, summary_table)
 
 #: display names and the paper's row order; other arms follow, sorted
 LABELS = {"random": "Random", "map_only": "Map-only", "goal_prediction": "Goal prediction", "sgolam": "SGoLAM",

@@ -205,7 +205,7 @@ class SearchTask:
         found_now = found.sum(1)
         self.num_found += found_now
         # potential on the closest *remaining* target, before and after: no jump on a switch or a find
-        d_prev = np.where(self.wanted, self.dist, np.inf).min(1)
+        d_prev = self._closest_remaining()  # the last step's distances, the remaining set after this step's finds
         self.dist = dist
         d_now = self._closest_remaining()
         both = np.isfinite(d_prev) & np.isfinite(d_now)
