@@ -66,8 +66,8 @@ eval:
     seen: train
     unseen: test
   task: {}
-arm: forward_only
-seed: 0
+arm: forward_only_2m
+seed: 1
 device: cpu
 command: train
 what: null
@@ -125,7 +125,7 @@ obs:
   trace_radius_m: 0.065
   palette: {}
 train:
-  total_steps: 606208
+  total_steps: 1998848
   num_envs: 16
   rollout_steps: 256
   minibatch: 512

@@ -202,3 +202,12 @@ def test_a_report_of_old_folders_without_outcomes_still_builds(tmp_path):
     md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
     assert "**Success (%)** on unseen apartments" in md and "| Ours | **50.0**" in md
     assert "Why episodes fail" not in md and "Timed out while moving" not in md
+
+
+def test_the_protocol_names_the_checkpoint_the_evaluations_took():
+    from mosab.report.build import _which_checkpoint
+
+    assert _which_checkpoint({"eval": {"pick": "latest"}}) == "the run's last checkpoint"
+    assert _which_checkpoint({"eval": {"pick": "best"}}) == "the best checkpoint of the periodic evaluation"
+    assert _which_checkpoint({"eval": {}}) == "the best checkpoint of the periodic evaluation"  # before eval.pick
+    assert _which_checkpoint({"shipped": True, "eval": {"pick": "latest"}}).startswith("the shipped agents")

@@ -163,7 +163,7 @@ def _protocol(arms, blocks, reference) -> list[str]:
         out.append(f"- Episodes per block: {', '.join(f'{b} {n}' for b, n in eps.items())} (the same for every arm, "
                    f"seeded by `eval.seed={ev.get('seed')}`), k = {k_range} objects, at most "
                    f"{eval_task.get('max_steps')} steps; learned agents act on their own predictions with "
-                   "deterministic actions (best checkpoint by periodic evaluation).")
+                   f"deterministic actions ({_which_checkpoint(r.config)}).")
     every = [set(run.info.get("overrides", [])) for runs in arms.values() for run in runs]
     overrides = [o for o in r.info.get("overrides", []) if all(o in e for e in every)
                  and not o.startswith(("seed=", "+ablation=", "command=", "report.", "hydra."))]
@@ -171,6 +171,15 @@ def _protocol(arms, blocks, reference) -> list[str]:
                f"`{reference}`.")
     out.append("")
     return out
+
+
+def _which_checkpoint(config: dict) -> str:
+    """Which checkpoint of a learned run its evaluations took (a config from before
+    ``eval.pick`` took the best one)."""
+    if config.get("shipped"):
+        return "the shipped agents, `checkpoints/<arm>.pt`"
+    pick = (config.get("eval") or {}).get("pick", "best")
+    return "the run's last checkpoint" if pick == "latest" else "the best checkpoint of the periodic evaluation"
 
 
 def _flat(d, prefix="") -> dict:
