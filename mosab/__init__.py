@@ -7,10 +7,38 @@ Importing ``mosab`` registers the gymnasium env ``mosab/MultiObjectSearch-v0``.
 
 import os as _os
 
-# numba's default OpenMP threading layer and torch's own OpenMP runtime spin against
-# each other on a few cores (a 4096-sample PPO update took minutes instead of
-# seconds); numba's built-in work queue does not spin.  Set before numba loads.
-_os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")
+
+def _numba_threading_layer() -> str:
+    """numba's threading layer, chosen before numba loads (``NUMBA_THREADING_LAYER``
+    set by the user wins).  OpenMP, numba's default, spins against torch's own OpenMP
+    runtime on a few cores (a PPO update took minutes instead of seconds); its work
+    queue does not spin but costs ~0.1 ms per parallel launch, more than a 16-env
+    world step.  TBB (the ``tbb`` wheel) launches in ~4 us and does not spin against
+    torch, so it is taken where its library loads."""
+    requested = _os.environ.get("NUMBA_THREADING_LAYER")
+    if requested not in (None, "tbb"):
+        return requested
+    layer = "tbb" if _load_tbb() else "workqueue"  # a requested tbb that cannot load: numba says so
+    _os.environ["NUMBA_THREADING_LAYER"] = requested or layer
+    return requested or layer
+
+
+def _load_tbb() -> bool:
+    """Load libtbb into the process.  The wheel puts it in ``<env>/lib``, off the
+    loader's path; numba's TBB pool then links against the copy already loaded."""
+    import ctypes
+    import sys
+
+    for lib in ("libtbb.so.12", _os.path.join(sys.prefix, "lib", "libtbb.so.12")):
+        try:
+            ctypes.CDLL(lib, mode=ctypes.RTLD_GLOBAL)
+            return True
+        except OSError:
+            continue
+    return False
+
+
+NUMBA_THREADING_LAYER = _numba_threading_layer()
 
 __version__ = "0.1.0"
 

@@ -3,6 +3,8 @@ package's layering: components and reports never import the trainer."""
 from __future__ import annotations
 
 import ast
+import importlib.metadata
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -35,6 +37,33 @@ def test_gym_make_with_the_module_prefix_needs_no_import():
                   "obs, info = env.reset(seed=0)\n"
                   "print(type(env.unwrapped).__name__, sorted(obs))")
     assert out.strip() == "MultiObjectSearchGym ['coarse_map', 'fine_map', 'state']"
+
+
+def test_numba_runs_on_the_threading_layer_mosab_chose_and_a_users_choice_wins():
+    """TBB where its library loads (cheap launches, no spinning against torch), else the
+    work queue; never OpenMP unless asked for."""
+    code = ("import mosab, numpy as np, numba\n"
+            "@numba.njit(parallel=True)\n"
+            "def k(a):\n"
+            "    for i in numba.prange(a.shape[0]):\n"
+            "        a[i] += 1.0\n"
+            "k(np.zeros(4))\n"
+            "print(mosab.NUMBA_THREADING_LAYER, numba.threading_layer())")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_THREADING_LAYER"}
+    try:  # the wheel brings the library: then TBB it is
+        importlib.metadata.version("tbb")
+        default = "tbb"
+    except importlib.metadata.PackageNotFoundError:
+        default = None
+    cases = [(None, default), ("workqueue", "workqueue")] + ([("tbb", "tbb")] if default else [])
+    for forced, expected in cases:
+        run_env = env if forced is None else {**env, "NUMBA_THREADING_LAYER": forced}
+        res = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=300,
+                             env={**run_env, "NUMBA_NUM_THREADS": "2"})
+        assert res.returncode == 0, res.stderr[-3000:]
+        chosen, running = res.stdout.split()
+        assert chosen == running and chosen in ("tbb", "workqueue")
+        assert expected is None or chosen == expected
 
 
 def test_components_evaluation_and_reports_do_not_import_the_trainer():

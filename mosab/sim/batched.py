@@ -15,8 +15,11 @@ import types
 
 from numba import get_num_threads, njit
 
-#: Batches of at least this many envs are split over the threads.
-PARALLEL_MIN_ENVS = 64
+from mosab import NUMBA_THREADING_LAYER
+
+#: Batches of at least this many envs are split over the threads (a TBB launch is
+#: ~25x cheaper than a work-queue one, so smaller batches pay for it).
+PARALLEL_MIN_ENVS = 16 if NUMBA_THREADING_LAYER == "tbb" else 64
 
 
 class BatchedKernel:
