@@ -13,9 +13,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test,parallel,slurm,sb3]"
 	touch $(STAMP)
 
-# the quickstart study: 2 learned arms trained side by side, 2 baselines, the report
+# the quickstart of the shipped agents (checkpoints/): Ours and Map-only evaluated beside
+# SGoLAM and the oracle on 60 unseen apartments, k = 1-6, two jobs at a time, the report
 run: $(STAMP)
-	$(BIN)/mosab -m +ablation=ours,map_only,sgolam,oracle preset=quickstart hydra/launcher=parallel
+	$(BIN)/mosab -m +ablation=ours,map_only,sgolam,oracle preset=shipped hydra/launcher=parallel
 	@echo "report: reports/quickstart/report.md"
 
 world: $(STAMP)

@@ -69,7 +69,8 @@ def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:
         s = _json(summary)
         if s:
             facts["eval"][summary.parent.name] = {
-                k: s.get(k) for k in ("split", "source", "episodes", "success_avg", "spl_avg", "stochastic")}
+                **{k: s.get(k) for k in ("split", "source", "episodes", "success_avg", "spl_avg", "stochastic")},
+                **_protocol(summary.parent, s)}
     return facts
 
 
@@ -83,16 +84,28 @@ def card_markdown(c: dict) -> str:
     lines += ["| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in rows if v is not None]
     evals = c.get("eval") or {}
     if evals:
-        lines += ["", "| evaluation block | split | episodes | success (%) | SPL (%) | actions |",
-                  "|---|---|---:|---:|---:|---|"]
+        lines += ["", "| evaluation block | split | episodes | k | max steps | success (%) | SPL (%) | actions |",
+                  "|---|---|---:|---|---:|---:|---:|---|"]
         for block, e in evals.items():
             pct = lambda v: "-" if v is None else f"{100 * v:.1f}"
             lines.append(f"| {block} | {e.get('source')}/{e.get('split')} | {e.get('episodes')} | "
+                         f"{e.get('k') or '-'} | {e.get('max_steps') or '-'} | "
                          f"{pct(e.get('success_avg'))} | {pct(e.get('spl_avg'))} | "
                          f"{'sampled' if e.get('stochastic') else 'deterministic'} |")
     else:
         lines += ["", "Not evaluated in its run folder."]
     return "\n".join(lines) + "\n"
+
+
+def _protocol(block_dir: Path, summary: dict) -> dict:
+    """An evaluation block's k range (from its per-k results) and step limit (from the
+    resolved config the evaluation saved beside it, when there is one)."""
+    ks = sorted(int(k) for k, v in (summary.get("success_by_k") or {}).items() if v is not None)  # None: no episode
+    out = {"k": (f"{ks[0]}-{ks[-1]}" if ks[0] != ks[-1] else str(ks[0])) if ks else None, "max_steps": None}
+    config = block_dir / ".hydra" / "config.yaml"
+    if config.is_file():
+        out["max_steps"] = OmegaConf.select(OmegaConf.load(config), "task.max_steps")
+    return out
 
 
 def _json(path: Path) -> dict | None:

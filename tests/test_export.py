@@ -131,9 +131,12 @@ def test_a_run_ships_as_a_named_agent_that_evaluates_with_no_preset(smoke_run, t
     run, shipped = tmp_path / "run", tmp_path / "shipped"
     shutil.copytree(smoke_run, run)
     evaluated = {"split": "test", "source": "procedural", "episodes": 60, "success_avg": 0.25, "spl_avg": 0.125,
-                 "stochastic": False}
-    (run / "eval" / "unseen").mkdir(parents=True)
+                 "stochastic": False, "success_by_k": {"1": 0.5, "2": 0.25, "3": 0.0, "4": None}}
+    (run / "eval" / "unseen" / ".hydra").mkdir(parents=True)
     (run / "eval" / "unseen" / "summary.json").write_text(json.dumps(evaluated))
+    (run / "eval" / "unseen" / ".hydra" / "config.yaml").write_text("task:\n  max_steps: 1000\n")
+    (run / "eval" / "paper").mkdir()  # no saved config: the step limit is unknown
+    (run / "eval" / "paper" / "summary.json").write_text(json.dumps({**evaluated, "success_by_k": {"4": 0.1}}))
     env = {"MOSAB_CHECKPOINTS": str(shipped)}
     res = run_mosab("export", f"checkpoint={run}", "export.format=checkpoint", "export.name=tiny",
                     f"hydra.run.dir={tmp_path / 'ship'}", env=env)
@@ -149,7 +152,8 @@ def test_a_run_ships_as_a_named_agent_that_evaluates_with_no_preset(smoke_run, t
     card = (shipped / "tiny.md").read_text()
     assert "mosab eval checkpoint=tiny" in card and f"| env steps | {original['counters']['env_steps']} |" in card
     assert "preset=smoke" in card and "hydra.run.dir" not in card
-    assert "| unseen | procedural/test | 60 | 25.0 | 12.5 | deterministic |" in card
+    assert "| unseen | procedural/test | 60 | 1-3 | 1000 | 25.0 | 12.5 | deterministic |" in card
+    assert "| paper | procedural/test | 60 | 4 | - | 25.0 | 12.5 | deterministic |" in card
     # by name, with no preset: the evaluation takes the checkpoint's own (smoke) crops and model
     res = run_mosab("eval", "checkpoint=tiny", "scenes.num_scenes=1", "eval.episodes_per_scene=2", "task.max_steps=30",
                     f"hydra.run.dir={tmp_path / 'eval'}", env=env)

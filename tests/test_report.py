@@ -204,10 +204,21 @@ def test_a_report_of_old_folders_without_outcomes_still_builds(tmp_path):
     assert "Why episodes fail" not in md and "Timed out while moving" not in md
 
 
-def test_the_protocol_names_the_checkpoint_the_evaluations_took():
+def test_the_protocol_names_the_checkpoint_the_evaluations_took(tmp_path):
     from mosab.report.build import _which_checkpoint
+    from mosab.report.runs import RunRecord
 
-    assert _which_checkpoint({"eval": {"pick": "latest"}}) == "the run's last checkpoint"
-    assert _which_checkpoint({"eval": {"pick": "best"}}) == "the best checkpoint of the periodic evaluation"
-    assert _which_checkpoint({"eval": {}}) == "the best checkpoint of the periodic evaluation"  # before eval.pick
-    assert _which_checkpoint({"shipped": True, "eval": {"pick": "latest"}}).startswith("the shipped agents")
+    def run(config, agent, saved=None):
+        r = RunRecord(tmp_path, "ours", 0, config, {}, None, None, eval_summaries={"unseen": {"agent": agent}})
+        if saved is not None:
+            (tmp_path / "eval" / "unseen" / ".hydra").mkdir(parents=True, exist_ok=True)
+            (tmp_path / "eval" / "unseen" / ".hydra" / "config.yaml").write_text(saved)
+        return _which_checkpoint(r, ["unseen"])
+
+    best, last = "the best checkpoint of the periodic evaluation", "the run's last checkpoint"
+    assert run({}, "checkpoint:/r/checkpoints/best.pt") == best
+    assert run({}, "checkpoint:/r/checkpoints/step_0001998848.pt") == "checkpoint `step_0001998848.pt`"
+    assert run({"eval": {"pick": "latest"}}, "checkpoint:/r") == last
+    assert run({"eval": {}}, "checkpoint:/r") == best  # a run from before eval.pick
+    assert run({"eval": {}}, "checkpoint:/r", saved="eval:\n  pick: latest\n") == last  # the evaluation's own config
+    assert run({"shipped": True}, "checkpoint:ours").startswith("the shipped agents")

@@ -61,6 +61,9 @@ def test_sampled_targets_respect_distances_and_k():
     assert all(e.k == 4 for e in episode_set(src, TaskConfig(fixed_k=4), 3, seed=1))
     ks = [e.k for e in episode_set(src, cfg, 6, seed=1)]
     assert sorted(set(ks)) == [1, 2, 3, 4, 5, 6]
+    # fewer episodes per scene than k values: k still spreads evenly over the whole set
+    few = [e.k for e in episode_set(src, cfg, 3, seed=1)]  # 4 scenes x 3 = 12 episodes
+    assert sorted(few) == [1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6]
     assert episode_set(src, cfg, 2, seed=5) == episode_set(src, cfg, 2, seed=5)
 
 

@@ -5,7 +5,7 @@ seed: 1000               # seeds the fixed episode sets (independent of `seed`)
 num_envs: null           # envs stepped together; null = world.num_envs
 # A run folder's checkpoint: latest, or best (the one the periodic evaluation scored highest;
 # on the CPU preset its 24 episodes cannot tell checkpoints apart, and over 8 runs best.pt
-# scored 21.5% unseen against the latest's 27.1%: see README "Learning")
+# scored 21.5% unseen against the latest's 27.1%: see docs/learning.md)
 pick: latest
 stochastic: false        # learned agents: sample actions instead of the mean
 ground_truth_direction: false  # learned agents: a diagnostic, not the protocol: show the policy the true direction (a perfect predictor)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
+import yaml
 
 from mosab import io
 from mosab.errors import ConfigError
@@ -160,10 +161,16 @@ def _protocol(arms, blocks, reference) -> list[str]:
                    + (f" Learned agents sample their actions in {', '.join(sampled)}." if sampled else ""))
     eps = {b: len(r.evals[b]) for b in blocks if b in r.evals}
     if eps:
-        out.append(f"- Episodes per block: {', '.join(f'{b} {n}' for b, n in eps.items())} (the same for every arm, "
-                   f"seeded by `eval.seed={ev.get('seed')}`), k = {k_range} objects, at most "
-                   f"{eval_task.get('max_steps')} steps; learned agents act on their own predictions with "
-                   f"deterministic actions ({_which_checkpoint(r.config)}).")
+        task_of = {b: _block_task(r, b, k_range, eval_task.get("max_steps")) for b in eps}
+        if len(set(task_of.values())) == 1:  # one protocol for every block
+            k, steps = next(iter(task_of.values()))
+            per_block, common = ", ".join(f"{b} {n}" for b, n in eps.items()), f", k = {k} objects, at most {steps} steps"
+        else:
+            per_block = ", ".join(f"{b} {n} (k = {task_of[b][0]}, at most {task_of[b][1]} steps)" for b, n in eps.items())
+            common = ""
+        out.append(f"- Episodes per block: {per_block} (the same for every arm, seeded by `eval.seed={ev.get('seed')}`)"
+                   f"{common}; learned agents act on their own predictions with "
+                   f"deterministic actions ({_which_checkpoint(r, blocks)}).")
     every = [set(run.info.get("overrides", [])) for runs in arms.values() for run in runs]
     overrides = [o for o in r.info.get("overrides", []) if all(o in e for e in every)
                  and not o.startswith(("seed=", "+ablation=", "command=", "report.", "hydra."))]
@@ -173,11 +180,33 @@ def _protocol(arms, blocks, reference) -> list[str]:
     return out
 
 
-def _which_checkpoint(config: dict) -> str:
-    """Which checkpoint of a learned run its evaluations took (a config from before
-    ``eval.pick`` took the best one)."""
-    if config.get("shipped"):
+def _block_task(run, block: str, k_range: str, max_steps) -> tuple[str, object]:
+    """(k range, step limit) of one evaluation block: k from its episodes, the limit from
+    the config the evaluation saved beside them (else the run's)."""
+    ks = sorted(int(k) for k in run.evals[block]["k"].unique())
+    k = (f"{ks[0]}-{ks[-1]}" if ks[0] != ks[-1] else str(ks[0])) if ks else k_range
+    saved = run.path / "eval" / block / ".hydra" / "config.yaml"
+    if saved.is_file():
+        max_steps = ((yaml.safe_load(saved.read_text()) or {}).get("task") or {}).get("max_steps", max_steps)
+    return k, max_steps
+
+
+def _which_checkpoint(run, blocks) -> str:
+    """Which checkpoint the reference run's evaluations took: the file its first
+    evaluation names, or else the ``eval.pick`` that evaluation (or, before
+    evaluations saved their config, the run) was made with; a config from before
+    ``eval.pick`` took the best one."""
+    if run.config.get("shipped"):
         return "the shipped agents, `checkpoints/<arm>.pt`"
+    block = next((b for b in blocks if b in run.eval_summaries), None)
+    agent = str(run.eval_summaries.get(block, {}).get("agent", "")) if block else ""
+    name = Path(agent.split(":", 1)[-1]).name
+    if name == "best.pt":
+        return "the best checkpoint of the periodic evaluation"
+    if name.endswith(".pt"):
+        return "the run's last checkpoint" if name == "latest.pt" else f"checkpoint `{name}`"
+    saved = run.path / "eval" / block / ".hydra" / "config.yaml" if block else None
+    config = (yaml.safe_load(saved.read_text()) or {}) if saved and saved.is_file() else run.config
     pick = (config.get("eval") or {}).get("pick", "best")
     return "the run's last checkpoint" if pick == "latest" else "the best checkpoint of the periodic evaluation"
 

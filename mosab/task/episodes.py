@@ -80,14 +80,16 @@ def _spread(candidates: np.ndarray, width: int, cell_m: float, n: int, min_sep_m
 
 def episode_set(scenes, cfg: TaskConfig, episodes_per_scene: int, seed: int, k: int | None = None) -> list[Episode]:
     """A fixed, seeded list of episodes: ``episodes_per_scene`` per scene, with k
-    spread evenly over [k_min, k_max] (or fixed), identical for every agent."""
+    spread evenly over [k_min, k_max] (or fixed) across the whole set, identical for
+    every agent.  k cycles through the set, not within each scene: 3 episodes per
+    scene with k = 1-6 give every k 10 times over 20 scenes, not k = 1-3 only."""
     lo, hi = (k, k) if k else cfg.k_range()
     ks = np.arange(lo, hi + 1)
     out = []
     for s in range(len(scenes)):
         rng = np.random.default_rng(np.random.SeedSequence([seed, s]))
         for i in range(episodes_per_scene):
-            out.append(sample_episode(scenes[s], s, cfg, rng, int(ks[i % len(ks)])))
+            out.append(sample_episode(scenes[s], s, cfg, rng, int(ks[(s * episodes_per_scene + i) % len(ks)])))
     return out
 
 
