@@ -151,9 +151,11 @@ def test_mosab_eval_writes_episodes_summary_figures_and_ends_with_the_json(tmp_p
     summary = json.loads(res.stdout.strip().splitlines()[-1])
     assert {"success_avg", "spl_avg", "spl_greedy_avg", "ppl_avg", "progress_avg", "episodes_per_s"} <= set(summary)
     assert summary["episodes"] == 6 and summary["agent"] == "oracle" and summary["split"] == "test"
-    assert list(summary["success_by_k"]) == ["1", "2", "3", "4", "5", "6"] and summary["spl_by_k"]["4"] is None
+    assert list(summary["success_by_k"]) == ["1", "2", "3", "4", "5", "6"]
+    assert all(v is not None for v in summary["spl_by_k"].values())  # 2 scenes x 3: k = 1-6 once each over the set
     assert "k=1" in res.stdout and "procedural-test-0001" in res.stdout
     df = pd.read_csv(run_dir / "episodes.csv")
+    assert sorted(df["k"]) == [1, 2, 3, 4, 5, 6]
     assert len(df) == 6 and {"success", "spl", "spl_greedy", "ppl", "progress", "collisions", "time_s"} <= set(df)
     saved = json.loads((run_dir / "summary.json").read_text())
     assert saved["success_avg"] == summary["success_avg"] and set(saved["per_scene"]) == set(df["scene"])
