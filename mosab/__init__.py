@@ -18,9 +18,10 @@ def _numba_threading_layer() -> str:
     requested = _os.environ.get("NUMBA_THREADING_LAYER")
     if requested not in (None, "tbb"):
         return requested
-    layer = "tbb" if _load_tbb() else "workqueue"  # a requested tbb that cannot load: numba says so
-    _os.environ["NUMBA_THREADING_LAYER"] = requested or layer
-    return requested or layer
+    loaded = _load_tbb()  # a requested tbb that cannot load: numba says so
+    layer = requested or ("tbb" if loaded else "workqueue")
+    _os.environ["NUMBA_THREADING_LAYER"] = layer
+    return layer
 
 
 def _load_tbb() -> bool:

@@ -21,6 +21,7 @@ import torch
 from omegaconf import OmegaConf
 
 from mosab import io
+from mosab.run_folder import block_config, k_span
 
 
 def ship(src: Path, ck_path: Path, st: dict, arm: str, name: str | None, out: str | None) -> dict:
@@ -100,12 +101,8 @@ def card_markdown(c: dict) -> str:
 def _protocol(block_dir: Path, summary: dict) -> dict:
     """An evaluation block's k range (from its per-k results) and step limit (from the
     resolved config the evaluation saved beside it, when there is one)."""
-    ks = sorted(int(k) for k, v in (summary.get("success_by_k") or {}).items() if v is not None)  # None: no episode
-    out = {"k": (f"{ks[0]}-{ks[-1]}" if ks[0] != ks[-1] else str(ks[0])) if ks else None, "max_steps": None}
-    config = block_dir / ".hydra" / "config.yaml"
-    if config.is_file():
-        out["max_steps"] = OmegaConf.select(OmegaConf.load(config), "task.max_steps")
-    return out
+    ks = [k for k, v in (summary.get("success_by_k") or {}).items() if v is not None]  # None: no episode of that k
+    return {"k": k_span(ks), "max_steps": (block_config(block_dir).get("task") or {}).get("max_steps")}
 
 
 def _json(path: Path) -> dict | None:

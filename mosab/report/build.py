@@ -13,7 +13,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
-import yaml
 
 from mosab import io
 from mosab.errors import ConfigError
@@ -21,6 +20,7 @@ from mosab.report import plots
 from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs
 from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, markdown_outcomes, markdown_paired,
                                  markdown_table, outcome_table, paired_rows, summary_table)
+from mosab.run_folder import EVAL_DIR, block_config, k_span
 
 #: display names and the paper's row order; other arms follow, sorted
 LABELS = {"random": "Random", "map_only": "Map-only", "goal_prediction": "Goal prediction", "sgolam": "SGoLAM",
@@ -183,12 +183,8 @@ def _protocol(arms, blocks, reference) -> list[str]:
 def _block_task(run, block: str, k_range: str, max_steps) -> tuple[str, object]:
     """(k range, step limit) of one evaluation block: k from its episodes, the limit from
     the config the evaluation saved beside them (else the run's)."""
-    ks = sorted(int(k) for k in run.evals[block]["k"].unique())
-    k = (f"{ks[0]}-{ks[-1]}" if ks[0] != ks[-1] else str(ks[0])) if ks else k_range
-    saved = run.path / "eval" / block / ".hydra" / "config.yaml"
-    if saved.is_file():
-        max_steps = ((yaml.safe_load(saved.read_text()) or {}).get("task") or {}).get("max_steps", max_steps)
-    return k, max_steps
+    k = k_span(run.evals[block]["k"].unique()) or k_range
+    return k, (block_config(run.path / EVAL_DIR / block).get("task") or {}).get("max_steps", max_steps)
 
 
 def _which_checkpoint(run, blocks) -> str:
@@ -205,8 +201,7 @@ def _which_checkpoint(run, blocks) -> str:
         return "the best checkpoint of the periodic evaluation"
     if name.endswith(".pt"):
         return "the run's last checkpoint" if name == "latest.pt" else f"checkpoint `{name}`"
-    saved = run.path / "eval" / block / ".hydra" / "config.yaml" if block else None
-    config = (yaml.safe_load(saved.read_text()) or {}) if saved and saved.is_file() else run.config
+    config = (block_config(run.path / EVAL_DIR / block) if block else {}) or run.config
     pick = (config.get("eval") or {}).get("pick", "best")
     return "the run's last checkpoint" if pick == "latest" else "the best checkpoint of the periodic evaluation"
 
