@@ -62,6 +62,7 @@ task:                    # episodes, found rule, rewards, episode ends (paper va
   reward_distance_weight: 1.0
   reward_distance: signed         # the paper; new_best: only getting closer than ever on this leg is rewarded (+ablation=new_best_progress)
   reward_collision: -0.1          # the paper; its code used -0.15
+  reward_explore: 0.0             # per m² of map the scan explores (0: the paper; +ablation=explore_bonus)
   max_collisions: 600
   max_steps: 3500
   history: 16

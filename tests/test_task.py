@@ -158,6 +158,28 @@ def test_new_best_progress_rewards_only_getting_closer_than_ever():
         TaskConfig(reward_distance="clipped")
 
 
+def test_explore_reward_pays_once_for_each_m2_the_scan_uncovers():
+    # turning in place in an empty room: every new view pays, the first scan (the start's) does not,
+    # and once the robot has looked all round nothing more is new
+    ep = Episode(0, (3.3, 2.0, 0.0), (0,), ((1.0, 2.0),))
+    plain, bonus = (task_in(room(), ep, found_dist_m=0.01, reward_explore=w) for w in (0.0, 0.05))
+    turns = 2 * int(np.ceil(2 * np.pi / 0.1))  # two full turns at 1 rad/s, 10 Hz
+    extra = [drive(bonus, [0.0, 1.0], 1)[0][0][0] - drive(plain, [0.0, 1.0], 1)[0][0][0]]
+    start_view = bonus.map.explored_m2(bonus.world, 0)
+    extra += [rb[0][0] - rp[0][0] for rp, rb in zip(drive(plain, [0.0, 1.0], turns - 1),
+                                                     drive(bonus, [0.0, 1.0], turns - 1))]
+    extra = np.array(extra)
+    assert extra[0] == 0.0 and (extra >= 0).all() and extra[1:10].min() > 0
+    assert extra[turns // 2 + 2:].sum() == pytest.approx(0.0, abs=1e-6)  # the second turn sees nothing new
+    explored = bonus.map.explored_m2(bonus.world, 0)
+    assert explored > 2 * start_view > 0  # the room is 6.6 m x 4.0 m; the start saw a third of it
+    # all the rest, less the trace under the robot (painted, not scanned): 0.07 m2
+    assert extra.sum() == pytest.approx(0.05 * (explored - start_view), rel=0.01)
+    assert np.array_equal(plain.world.pose, bonus.world.pose)  # the reward changes nothing else
+    with pytest.raises(ConfigError, match="reward_explore must be"):
+        TaskConfig(reward_explore=-1.0)
+
+
 def test_collision_penalty_and_termination():
     t = task_in(room(), Episode(0, (5.5, 2.0, 0.0), (0,), ((1.0, 2.0),)), max_collisions=3,
                 reward_collision=-0.15)

@@ -24,6 +24,8 @@ class TaskConfig:
     #: getting closer than ever before on this leg (since the start or the last find) is rewarded
     reward_distance: str = "signed"
     reward_collision: float = -0.1  # per collision step (the paper's code used -0.15)
+    #: per m² the scan turns from unexplored (0: the paper, no exploration term; +ablation=explore_bonus)
+    reward_explore: float = 0.0
     max_collisions: int = 600  # more collision steps -> terminated (failure)
     max_steps: int = 3500  # truncated
     history: int = 16  # steps of prediction / pose / collision history in the state vector
@@ -49,6 +51,7 @@ class TaskConfig:
             (self.direction_label in ("waypoint", "goal"), "direction_label must be 'waypoint' or 'goal'"),
             (self.reward_distance in ("signed", "new_best"), "reward_distance must be 'signed' or 'new_best'"),
             (self.gt_kappa is None or self.gt_kappa > 0, "gt_kappa must be null (one-hot) or > 0"),
+            (self.reward_explore >= 0, "reward_explore must be >= 0 (reward per m² explored)"),
         ]
         for ok, msg in checks:
             if not ok:

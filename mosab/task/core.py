@@ -192,8 +192,9 @@ class SearchTask:
         actions = np.clip(np.asarray(actions, np.float64).reshape(self.num_envs, 2), -1, 1)
         self.collided = w.step(actions).copy()
         scan = w.scan()
-        self.map.integrate(w, scan, self.category, self.wanted)
+        explored_m2 = self.map.integrate(w, scan, self.category, self.wanted)
         self.steps += 1
+        explored_m2[self.steps == 1] = 0.0  # an episode's first scan is the start's view, not the agent's doing
         # found: seen (its cells are in the map) and near, several per step possible
         dist = w.goal_distances().astype(np.float64)
         near = dist if c.found_metric == "geodesic" else np.hypot(*(w.goal_xy - w.pose[:, None, :2]).transpose(2, 0, 1))
@@ -215,7 +216,7 @@ class SearchTask:
         progress = np.subtract(d_prev, d_now, out=np.zeros(self.num_envs), where=both)
         self.best = np.where(found_now > 0, d_now, np.minimum(self.best, d_now))
         reward = (c.reward_found * found_now + c.reward_time + c.reward_distance_weight * progress
-                  + c.reward_collision * self.collided)
+                  + c.reward_collision * self.collided + c.reward_explore * explored_m2)
         self.history.push(prediction, w.pose[:, :2], self.collided)
         self._prediction = None if prediction is None else np.asarray(prediction, np.float32)
         self.prev_action = actions.astype(np.float32)
