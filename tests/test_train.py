@@ -57,6 +57,15 @@ def test_prediction_accuracy_is_logged_split_by_whether_the_target_is_mapped(tmp
     assert ((f > 0) == m["pred_acc_seen"].notna()).all() and (f > 0).any() and (f < 1).all()
 
 
+def test_the_update_logs_its_gradient_norm_and_the_critics_explained_variance(tmp_path):
+    import pandas as pd
+
+    trainer(tmp_path, "train.eval_every=0", "train.total_steps=2048", "train.max_grad_norm=1e-6").train()
+    m = pd.read_csv(tmp_path / "metrics.csv")
+    assert (m["grad_norm"] > 1e-6).all()  # the norm before clipping, not after
+    assert (m["explained_variance"] <= 1).all() and m["explained_variance"].notna().all()
+
+
 def test_prediction_accuracy_is_logged_split_by_episode_kind_and_target_seen(tmp_path):
     import pandas as pd
 

@@ -169,7 +169,9 @@ class Trainer:
                     raise FloatingPointError(f"non-finite loss at update {self.updates}")
                 self.optim.zero_grad(set_to_none=True)
                 loss.backward()
-                torch.nn.utils.clip_grad_norm_(self.modules.parameters(), float(t.max_grad_norm))
+                # the norm before clipping: above train.max_grad_norm every step is scaled down
+                sums["grad_norm"] = sums.get("grad_norm", 0.0) + float(
+                    torch.nn.utils.clip_grad_norm_(self.modules.parameters(), float(t.max_grad_norm)))
                 self.optim.step()
                 for k in (*LOSS_KEYS, "entropy", "clip_fraction"):
                     if k in lv.keys():
@@ -316,6 +318,9 @@ class Trainer:
                 for name, ahead in (("pred", ahead_pred), ("label", ahead_label)):
                     row[f"ahead_{name}_{kind}"] = round(float(ahead[in_kind].float().mean()), 4) \
                         if in_kind.any() else float("nan")
+        target, value = batch["value_target"].flatten(), batch["state_value"].flatten()
+        var = float(target.var())  # CleanRL's explained variance: 1 is a perfect critic, <= 0 none
+        row["explained_variance"] = round(1.0 - float((target - value).var()) / var, 4) if var > 0 else float("nan")
         log_std = [p for n, p in self.model.actor.named_parameters() if n.endswith("log_std")]
         if log_std:
             row["action_std"] = round(float(log_std[0].detach().exp().mean()), 4)
