@@ -57,11 +57,28 @@ def evaluate_splits(cfg, run_dir: Path) -> dict:
 
 def eval_config(cfg, run_dir: Path, split: str):
     """The arm's config for evaluating on ``split``: its own agent (or its
-    checkpoint), ``eval.task`` over the training task."""
+    checkpoint), ``eval.task`` over the training task. ``split`` is a split of the
+    arm's scene source (``test``), or ``<source>:<split>`` for a source of
+    conf/scenes/ (``igibson:train``: the paper's seen floor plans)."""
     ev = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    source, _, split = split.rpartition(":")
     with open_dict(ev):
+        if source:
+            ev.scenes = scene_source(source)
         ev.scenes.split = split
         ev.task = OmegaConf.merge(ev.task, ev.eval.get("task") or {})
         if ev.get("agent") is None:
             ev.checkpoint = str(ev.arm) if ev.get("shipped") else str(run_dir)
     return ev
+
+
+def scene_source(name: str):
+    """The scene config ``conf/scenes/<name>.yaml`` (as ``scenes=<name>`` would compose it)."""
+    from importlib.resources import files
+
+    path = files("mosab.conf") / "scenes" / f"{name}.yaml"
+    if not path.is_file():
+        known = sorted(p.name[:-5] for p in (files("mosab.conf") / "scenes").iterdir() if p.name.endswith(".yaml"))
+        raise ConfigError(f"eval.splits: scene source {name!r} is not in conf/scenes/ (known: {', '.join(known)}); "
+                          f"write <source>:<split>, e.g. igibson:train")
+    return OmegaConf.load(str(path))

@@ -1,0 +1,23 @@
+# @package _global_
+# The paper's study on 2 CPU cores (issue 14): every learned arm trained with the
+# CPU preset to 2M env steps (one thread per job, two jobs side by side), then
+# every arm evaluated on the paper's protocol: k = 1-6, at most 3,500 steps, 75
+# episodes per scene, deterministic, prediction-only, the same episodes for every
+# arm; seen = the 8 iGibson training floor plans, unseen = 8 procedural test
+# apartments. The command (README, "Studies and reports"):
+#   mosab -m +ablation=ours,map_only,goal_prediction,no_grad_flow,sgolam,oracle,random \
+#     seed=0,1 preset=paper_study hydra/launcher=parallel
+# A job stopped on the way continues with `mosab resume <its run folder>`.
+defaults:
+  - cpu
+train:
+  total_steps: 1998848   # 488 updates of 4096 samples: the budget of the learning issue
+  threads: 1
+eval:
+  splits: {seen: "igibson:train", unseen: "procedural:test"}
+  task: {k_max: 6, max_steps: 3500}
+  episodes_per_scene: 75
+  num_scenes: 8
+report:
+  name: paper-study
+  note: "The paper's study on 2 CPU cores: CPU preset, 2M env steps per learned run; the paper's protocol (k = 1-6, 3,500 steps, 75 episodes per scene) on the 8 iGibson training plans (seen) and 8 procedural test apartments (unseen)."
