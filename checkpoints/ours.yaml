@@ -51,6 +51,7 @@ eval:
   k: null
   seed: 1000
   num_envs: null
+  pick: latest
   stochastic: false
   ground_truth_direction: false
   action_scale: 1.0
@@ -66,7 +67,7 @@ eval:
     seen: train
     unseen: test
   task: {}
-arm: forward_only_2m
+arm: envs64_2m
 seed: 1
 device: cpu
 command: train
@@ -74,7 +75,7 @@ what: null
 checkpoint: null
 shipped: false
 world:
-  num_envs: 16
+  num_envs: 64
   cell_m: 0.033
   max_goals: 6
   goal_radius_m: 0.15
@@ -111,7 +112,9 @@ task:
   reward_found: 10.0
   reward_time: -0.0025
   reward_distance_weight: 1.0
+  reward_distance: signed
   reward_collision: -0.1
+  reward_explore: 0.0
   max_collisions: 600
   max_steps: 1000
   history: 16
@@ -126,8 +129,8 @@ obs:
   palette: {}
 train:
   total_steps: 1998848
-  num_envs: 16
-  rollout_steps: 256
+  num_envs: 64
+  rollout_steps: 64
   minibatch: 512
   epochs: 4
   lr: 0.0003

@@ -406,3 +406,10 @@ def test_forward_only_maps_the_policy_action_onto_forward_speeds(action):
     forward = get("action", action)(reverse=False).to_env(a)
     assert torch.equal(forward, torch.tensor([[0.0, 0.3], [0.5, -1.0], [1.0, 1.0], [0.0, 0.0]]))
     assert torch.equal(get("action", action)().to_env(a), a.clamp(-1, 1))  # the paper: reverse allowed
+
+
+def test_the_periodic_evaluation_runs_on_the_evaluations_batch_not_the_trainings(tmp_path):
+    tr = trainer(tmp_path, "world.num_envs=4", "eval.num_envs=2", "train.eval_scenes=1",
+                 "train.eval_episodes_per_scene=2")
+    result = tr.periodic_eval()
+    assert tr.task.num_envs == 4 and tr._eval_task.num_envs == 2 and result["eval_episodes"] == 2

@@ -1,7 +1,10 @@
 # @package _global_
 # Sized for 2 CPU cores (justified by `mosab bench train preset=cpu`): the same map
 # extents at lower resolution (paper-size crops cost ~14x more per training sample
-# on CPU), NatureCNN on both maps, 4096 samples per update in minibatches of 512.
+# on CPU), NatureCNN on both maps, 4096 samples per update in minibatches of 512,
+# from 64 envs x 64 steps: against 16 x 256 the same runs learnt faster per env step
+# and trained ~1.25x faster (docs/learning.md, "envs64"). Evaluations keep a
+# 16-env batch, so that their numbers stay those of every earlier run.
 # Training episodes follow the CPU prototype that learned (shared/docs/prototype-notes.md):
 # 1-3 targets, 1000-step limit, action std 0.37 at start and no entropy bonus.
 # Evaluate on the paper's protocol with `mosab eval ... task.k_max=6 task.max_steps=3500`.
@@ -12,6 +15,8 @@ obs:
   coarse_m: 14.784       # 7 cells per pixel (priority pooling keeps thin walls)
   fine_px: 48
   fine_m: 3.168          # 2 cells per pixel (2.77 m would need 4 reads per pixel)
+world:
+  num_envs: 64
 task:
   k_max: 3
   max_steps: 1000
@@ -19,10 +24,12 @@ model:
   action:
     log_std_init: -1.0
 train:
-  rollout_steps: 256     # x 16 envs = 4096 samples per update
+  rollout_steps: 64      # x 64 envs = 4096 samples per update
   minibatch: 512
   lr: 3.0e-4
   entropy: 0.0
   eval_every: 25
   eval_episodes_per_scene: 3
   checkpoint_every: 10
+eval:
+  num_envs: 16
