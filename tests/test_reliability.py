@@ -115,8 +115,9 @@ def _trainer(run_dir: Path, *overrides: str, preset: str = "smoke") -> Trainer:
 
 
 def test_cpu_preset_training_is_deterministic(tmp_path):
-    # 2 updates of 16 x 64 env steps; episodes of 100 steps so that some end
-    args = ("train.rollout_steps=64", "train.total_steps=2048", "train.eval_every=0", "task.max_steps=100")
+    # 2 updates of 16 x 64 env steps (the preset's 64 envs cut to 16); episodes of 100 steps so that some end
+    args = ("world.num_envs=16", "train.rollout_steps=64", "train.total_steps=2048", "train.eval_every=0",
+            "task.max_steps=100")
     for name in ("a", "b"):
         _trainer(tmp_path / name, *args, preset="cpu").train()
     for name in ("metrics.csv", "episodes.csv"):
