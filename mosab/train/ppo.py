@@ -318,9 +318,10 @@ class Trainer:
                 for name, ahead in (("pred", ahead_pred), ("label", ahead_label)):
                     row[f"ahead_{name}_{kind}"] = round(float(ahead[in_kind].float().mean()), 4) \
                         if in_kind.any() else float("nan")
-        target, value = batch["value_target"].flatten(), batch["state_value"].flatten()
-        var = float(target.var())  # CleanRL's explained variance: 1 is a perfect critic, <= 0 none
-        row["explained_variance"] = round(1.0 - float((target - value).var()) / var, 4) if var > 0 else float("nan")
+        if "value_target" in batch.keys():  # after the advantages: CleanRL's explained variance (1: a perfect critic)
+            target, value = batch["value_target"].flatten(), batch["state_value"].flatten()
+            var = float(target.var())
+            row["explained_variance"] = round(1.0 - float((target - value).var()) / var, 4) if var > 0 else float("nan")
         log_std = [p for n, p in self.model.actor.named_parameters() if n.endswith("log_std")]
         if log_std:
             row["action_std"] = round(float(log_std[0].detach().exp().mean()), 4)
