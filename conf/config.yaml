@@ -120,6 +120,8 @@ bench:
   updates: 3             # `bench train`: measured PPO updates (after one warm-up)
   side_by_side: true     # `bench train`: also time two 1-thread training processes together (a study on 2 cores)
   sb3_vec: auto          # `bench sb3`: SB3's VecEnv: dummy | subproc | auto (the faster on a short probe)
+  adaptation:            # `bench adaptation checkpoint=<run>` (mosab/train/adaptation.py): frozen against live success
+    lr: null             # null: the run's train.lr (0: live updates leave the weights as they are)
   predictor:             # `bench predictor` (mosab/eval/predictor.py); checkpoint=<run> adds variants B and C
     behaviour: sgolam    # whose rollouts make the datasets: sgolam | oracle | random | checkpoint
     action_noise: 0.0    # Gaussian noise added to the behaviour's actions (e.g. a noisy oracle)

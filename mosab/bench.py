@@ -23,7 +23,7 @@ def run(cfg, run_dir):
     from mosab.bench_sb3 import bench_sb3  # its own module: stable-baselines3 is an optional extra
 
     benches = {"world": bench_world, "env": bench_env, "train": bench_train, "fuzz": bench_fuzz, "sb3": bench_sb3,
-               "predictor": bench_predictor}
+               "predictor": bench_predictor, "adaptation": bench_adaptation}
     if cfg.what not in benches:
         raise ConfigError(f"unknown benchmark {cfg.what!r}; choose one of: {', '.join(benches)} (mosab bench <what>)")
     set_threads(int(cfg.bench.threads), torch_too=False)
@@ -314,6 +314,13 @@ def bench_predictor(cfg) -> dict:
     from mosab.eval.predictor import run
 
     return run(cfg)
+
+
+def bench_adaptation(cfg) -> dict:
+    """A checkpoint's success with its weights frozen against training on (:mod:`mosab.train.adaptation`)."""
+    from mosab.train.adaptation import measure
+
+    return measure(cfg)
 
 
 def bench_fuzz(cfg) -> dict:

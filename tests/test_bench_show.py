@@ -201,3 +201,32 @@ def test_bench_predictor_cache_reads_back_the_same_data_and_mirror_trains(tmp_pa
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == cached
     bad = run_mosab(*common, "bench.predictor.augment=rotate", f"hydra.run.dir={tmp_path}/x", cwd=tmp_path)
     assert bad.returncode == 2 and "bench.predictor.augment must be one of" in bad.stderr
+
+
+def test_bench_adaptation_frozen_and_live(tmp_path):
+    """The same fresh episodes with the weights frozen and trained on; with lr 0 the two runs agree."""
+    run_dir = tmp_path / "train"
+    res = run_mosab("train", "preset=smoke", "eval.after_train=false", "train.eval_every=0", f"hydra.run.dir={run_dir}",
+                    cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    results = {}
+    for lr in ("0", "null"):
+        res = run_mosab("bench", "adaptation", "preset=smoke", f"checkpoint={run_dir}", f"bench.adaptation.lr={lr}",
+                        f"hydra.run.dir={tmp_path}/run{lr}", cwd=tmp_path)
+        assert res.returncode == 0, res.stderr
+        results[lr] = r = json.loads(res.stdout.strip().splitlines()[-1])
+        assert r["what"] == "adaptation" and r["episodes_pred"] + r["episodes_gt"] == r["num_envs"] == 4
+        assert r["updates"] >= 1 and r["rollout_steps"] == 32
+        for key in ("frozen_success_pred", "frozen_success_gt", "live_success_pred", "live_success_gt"):
+            assert r[key] != r[key] or 0.0 <= r[key] <= 1.0  # NaN only when no episode is of that kind
+    still = results["0"]
+    assert still["lr"] == 0.0
+    for kind in ("pred", "gt"):  # updates at lr 0 change nothing, and the action noise is the same
+        a, b = still[f"frozen_success_{kind}"], still[f"live_success_{kind}"]
+        assert a == b or (a != a and b != b)
+    assert results["null"]["lr"] > 0 and results["null"]["episodes_pred"] == still["episodes_pred"]
+
+
+def test_bench_adaptation_needs_a_checkpoint(tmp_path):
+    res = run_mosab("bench", "adaptation", "preset=smoke", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert res.returncode == 2 and "needs checkpoint=" in res.stderr
