@@ -21,14 +21,15 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf, open_dict
+from omegaconf import open_dict
 
 from mosab.agents.checkpoint_io import check_model, config, load, of
 from mosab.errors import ConfigError
 
 
-def first_episodes(run_cfg, st: dict, live: bool) -> dict:
-    """Success and kind of every env's first episode after a reset, with ``live`` updates in between."""
+def first_episodes(run_cfg, st: dict, live: bool, keep_optimizer: bool) -> dict:
+    """Success and kind of every env's first episode after a reset, with ``live`` updates in between
+    (``keep_optimizer``: Adam's moments from the checkpoint, as the run would go on)."""
     from mosab.runinfo import seed_everything
     from mosab.train.ppo import Trainer
 
@@ -37,8 +38,8 @@ def first_episodes(run_cfg, st: dict, live: bool) -> dict:
         tr = Trainer(run_cfg, Path(tmp))
         check_model(tr.modules, st)
         tr.modules.load_state_dict(st["model"])
-        if "optim" in st and float(run_cfg.train.lr) == float(OmegaConf.create(st["config"]).train.lr):
-            tr.optim.load_state_dict(st["optim"])  # Adam's moments, as the run would go on
+        if keep_optimizer and "optim" in st:
+            tr.optim.load_state_dict(st["optim"])
         if "curriculum" in st:
             tr.curriculum.load_state_dict(st["curriculum"])
         tr._td = None  # the first rollout resets every env
@@ -73,17 +74,16 @@ def measure(cfg) -> dict:
     path = of(cfg)
     st = load(path)
     run_cfg = config(st)
+    lr = cfg.bench.adaptation.get("lr")
+    keep_optimizer = lr is None or float(lr) == float(run_cfg.train.lr)  # its state holds the run's lr
     with open_dict(run_cfg):
         run_cfg.train.threads = int(cfg.train.threads)
-        run_cfg.train.eval_every = 0
-        run_cfg.train.progress = False
-        lr = cfg.bench.adaptation.get("lr")
         if lr is not None:
             run_cfg.train.lr = float(lr)
     out = {"what": "adaptation", "checkpoint": str(path), "num_envs": int(run_cfg.world.num_envs),
            "rollout_steps": int(run_cfg.train.rollout_steps), "lr": float(run_cfg.train.lr)}
     for mode in ("frozen", "live"):
-        r = first_episodes(run_cfg, st, live=mode == "live")
+        r = first_episodes(run_cfg, st, live=mode == "live", keep_optimizer=keep_optimizer)
         s, p = r["success"], r["pred"]
         out[f"{mode}_success_pred"] = round(float(s[p].mean()), 4) if p.any() else float("nan")
         out[f"{mode}_success_gt"] = round(float(s[~p].mean()), 4) if (~p).any() else float("nan")
