@@ -101,6 +101,7 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   reward_scale: 1.0
   head_mirror: false     # the head also learns from each minibatch mirrored left-right (mosab/agents/mirror.py; +ablation=head_mirror)
   head_replay: 0         # samples kept from earlier rollouts; each minibatch step also trains the head on as many of them (0: off; +ablation=head_replay)
+  head_labels: rollout   # rollout: the head learns from the episodes in flight too | finished: only from ended ones, via the replay (+ablation=head_finished)
   bf16: true             # bf16 autocast for the encoders (CPU AMX / GPU)
   channels_last: true
   fused_adam: true
@@ -122,6 +123,7 @@ bench:
   sb3_vec: auto          # `bench sb3`: SB3's VecEnv: dummy | subproc | auto (the faster on a short probe)
   adaptation:            # `bench adaptation checkpoint=<run>` (mosab/train/adaptation.py): frozen against live success
     lr: null             # null: the run's train.lr (0: live updates leave the weights as they are)
+    head_weight: null    # null: the run's model.head.weight (0: live updates never see the labels of the episodes in flight)
   predictor:             # `bench predictor` (mosab/eval/predictor.py); checkpoint=<run> adds variants B and C
     behaviour: sgolam    # whose rollouts make the datasets: sgolam | oracle | random | checkpoint
     action_noise: 0.0    # Gaussian noise added to the behaviour's actions (e.g. a noisy oracle)

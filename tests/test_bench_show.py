@@ -210,9 +210,9 @@ def test_bench_adaptation_frozen_and_live(tmp_path):
                     cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     results = {}
-    for lr in ("0", "null"):
+    for lr in ("0", "null"):  # lr 0 also leaves the head's labels out of the live updates
         res = run_mosab("bench", "adaptation", "preset=smoke", f"checkpoint={run_dir}", f"bench.adaptation.lr={lr}",
-                        f"hydra.run.dir={tmp_path}/run{lr}", cwd=tmp_path)
+                        f"bench.adaptation.head_weight={lr}", f"hydra.run.dir={tmp_path}/run{lr}", cwd=tmp_path)
         assert res.returncode == 0, res.stderr
         results[lr] = r = json.loads(res.stdout.strip().splitlines()[-1])
         assert r["what"] == "adaptation" and r["episodes_pred"] + r["episodes_gt"] == r["num_envs"] == 4
@@ -220,7 +220,7 @@ def test_bench_adaptation_frozen_and_live(tmp_path):
         for key in ("frozen_success_pred", "frozen_success_gt", "live_success_pred", "live_success_gt"):
             assert r[key] != r[key] or 0.0 <= r[key] <= 1.0  # NaN only when no episode is of that kind
     still = results["0"]
-    assert still["lr"] == 0.0
+    assert still["lr"] == 0.0 and still["head_weight"] == 0.0 and results["null"]["head_weight"] == 0.1
     for kind in ("pred", "gt"):  # updates at lr 0 change nothing, and the action noise is the same
         a, b = still[f"frozen_success_{kind}"], still[f"live_success_{kind}"]
         assert a == b or (a != a and b != b)

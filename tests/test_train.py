@@ -413,3 +413,51 @@ def test_the_periodic_evaluation_runs_on_the_evaluations_batch_not_the_trainings
                  "train.eval_episodes_per_scene=2")
     result = tr.periodic_eval()
     assert tr.task.num_envs == 4 and tr._eval_task.num_envs == 2 and result["eval_episodes"] == 2
+
+
+def test_finished_episodes_release_a_sample_once_a_done_closes_its_episode():
+    from tensordict import TensorDict
+
+    from mosab.train.finished import FinishedEpisodes
+
+    def rollout(first: int, done: list[list[int]]):
+        ids = torch.arange(first, first + 6).reshape(2, 3)  # env 0: ids first..first+2, env 1: the next three
+        return TensorDict({"id": ids}, batch_size=[2, 3]), torch.tensor(done, dtype=torch.bool)
+
+    held = FinishedEpisodes(max_rollouts=3)
+    out = held.add(*rollout(0, [[0, 1, 0], [0, 0, 0]]))
+    assert sorted(out["id"].tolist()) == [0, 1] and len(held) == 4  # env 0's episode ended at its step 1
+    out = held.add(*rollout(10, [[0, 0, 1], [1, 0, 0]]))
+    assert sorted(out["id"].tolist()) == [2, 3, 4, 5, 10, 11, 12, 13] and len(held) == 2
+    assert held.add(*rollout(20, [[0, 0, 0], [0, 0, 0]])) is None and len(held) == 8
+    assert len(held.samples) == 2  # the first rollout has no sample left waiting: it is gone
+    short = FinishedEpisodes(max_rollouts=1)  # one rollout is held between adds: a longer episode loses its start
+    short.add(*rollout(0, [[0, 0, 0], [0, 0, 0]]))
+    out = short.add(*rollout(10, [[1, 0, 0], [0, 0, 0]]))
+    assert sorted(out["id"].tolist()) == [0, 1, 2, 10] and short.dropped == 3 and len(short) == 5
+
+
+def test_head_finished_trains_the_head_only_on_episodes_that_have_ended(tmp_path):
+    tr = trainer(tmp_path, "+ablation=head_finished", "train.eval_every=0", "train.bf16=false", "task.max_steps=40")
+    rows = lambda td: {bytes(r.numpy().tobytes()) for r in td["state"]}  # one sample per state row
+    seen: list[set] = []
+    plain = tr._plain_head_loss
+    tr._plain_head_loss = lambda mb, shared: seen.append(rows(mb)) or plain(mb, shared)
+    ended: set = set()  # the state rows of every sample whose episode has ended before this update
+    obs, dones = [], []
+    for _ in range(4):
+        batch = tr.collect()
+        tr.advantages(batch)
+        seen.clear()
+        tr.update(batch)
+        assert all(s <= ended for s in seen)  # nothing of an episode still running, nothing of this rollout
+        assert bool(seen) == (len(ended) > 0)
+        obs.append(batch.exclude("next"))
+        dones.append(batch["next", "done"].squeeze(-1))
+        closed = torch.cat(dones, 1).flip(1).cummax(1).values.flip(1)  # a done at or after the sample
+        ended = rows(torch.cat(obs, 1)[closed])
+    assert len(tr.head_replay) > 0 and tr.head_finished.dropped == 0
+    with pytest.raises(ConfigError, match="set train.head_replay > 0"):
+        trainer(tmp_path / "bad", "train.head_labels=finished")
+    with pytest.raises(ConfigError, match="train.head_labels must be rollout or finished"):
+        trainer(tmp_path / "bad2", "train.head_labels=all")

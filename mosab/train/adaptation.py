@@ -74,14 +74,17 @@ def measure(cfg) -> dict:
     path = of(cfg)
     st = load(path)
     run_cfg = config(st)
-    lr = cfg.bench.adaptation.get("lr")
+    lr, head_weight = cfg.bench.adaptation.get("lr"), cfg.bench.adaptation.get("head_weight")
     keep_optimizer = lr is None or float(lr) == float(run_cfg.train.lr)  # its state holds the run's lr
     with open_dict(run_cfg):
         run_cfg.train.threads = int(cfg.train.threads)
         if lr is not None:
             run_cfg.train.lr = float(lr)
+        if head_weight is not None and run_cfg.model.head.get("weight") is not None:
+            run_cfg.model.head.weight = float(head_weight)
     out = {"what": "adaptation", "checkpoint": str(path), "num_envs": int(run_cfg.world.num_envs),
-           "rollout_steps": int(run_cfg.train.rollout_steps), "lr": float(run_cfg.train.lr)}
+           "rollout_steps": int(run_cfg.train.rollout_steps), "lr": float(run_cfg.train.lr),
+           "head_weight": run_cfg.model.head.get("weight")}
     for mode in ("frozen", "live"):
         r = first_episodes(run_cfg, st, live=mode == "live", keep_optimizer=keep_optimizer)
         s, p = r["success"], r["pred"]

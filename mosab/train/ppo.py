@@ -33,6 +33,7 @@ from mosab.registry import get
 from mosab.task.core import build_task
 from mosab.task.torchrl_env import MultiObjectSearchEnv
 from mosab.train import checkpoint
+from mosab.train.finished import FinishedEpisodes
 from mosab.train.logger import CsvLog
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
@@ -75,6 +76,7 @@ class Trainer:
         self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
         self.head_mirror = bool(t.get("head_mirror", False)) and self.model.head is not None
         self.head_replay = self._head_replay(int(t.get("head_replay", 0)), int(t.minibatch), int(cfg.seed))
+        self.head_finished = self._head_finished(str(t.get("head_labels", "rollout")))
         self.env_steps, self.updates = 0, 0
         self.best_score = -math.inf
         self.metrics = CsvLog(run_dir / "metrics.csv")
@@ -159,10 +161,15 @@ class Trainer:
                 mb["map_feat"] = feat
                 lv = self.loss(mb)
                 loss = sum(lv[k] for k in LOSS_KEYS)
-                if m.head is not None:
+                l_pred = None
+                if m.head is not None and self.head_finished is not None:  # only samples of ended episodes
+                    if replay:
+                        l_pred = self._head_loss(self._scaled_maps(self.head_replay.sample()), None)
+                elif m.head is not None:
                     l_pred = self._head_loss(mb, feat)
                     if replay:  # as many earlier samples again: labels do not depend on the policy
                         l_pred = 0.5 * (l_pred + self._head_loss(self._scaled_maps(self.head_replay.sample()), None))
+                if l_pred is not None:
                     loss = loss + self.head_weight * l_pred
                     sums["loss_pred"] = sums.get("loss_pred", 0.0) + float(l_pred.detach())
                 if not torch.isfinite(loss):
@@ -177,9 +184,15 @@ class Trainer:
                     if k in lv.keys():
                         sums[k] = sums.get(k, 0.0) + float(lv[k].detach())
                 count += 1
-        if self.head_replay is not None:  # after the update: a sample is replayed only in later ones
+        out = {k: v / max(count, 1) for k, v in sums.items()}
+        if self.head_finished is not None:  # after the update: released samples train the head in later ones
+            ended = self.head_finished.add(head_sample(batch.exclude("next")), batch["next", "done"].squeeze(-1))
+            if ended is not None:
+                self.head_replay.extend(ended)
+            out["head_waiting"], out["head_dropped"] = len(self.head_finished), self.head_finished.dropped
+        elif self.head_replay is not None:  # after the update: a sample is replayed only in later ones
             self.head_replay.extend(head_sample(raw))  # copied into the storage
-        return {k: v / max(count, 1) for k, v in sums.items()}
+        return out
 
     def _head_replay(self, capacity: int, batch_size: int, seed: int) -> ReplayBuffer | None:
         """A buffer of the last ``capacity`` samples' observations and labels, from which each
@@ -191,6 +204,19 @@ class Trainer:
             return None
         gen = torch.Generator().manual_seed(seed)  # its own stream: the rest of training draws as without it
         return ReplayBuffer(storage=LazyTensorStorage(capacity), batch_size=batch_size, generator=gen)
+
+    def _head_finished(self, labels: str) -> FinishedEpisodes | None:
+        """``train.head_labels``: ``rollout`` (the head learns from every sample of the rollout, the
+        episodes in flight included) or ``finished`` (only from samples whose episode has ended, via
+        the head replay); the window spans the longest episode."""
+        if labels not in ("rollout", "finished"):
+            raise ConfigError(f"train.head_labels must be rollout or finished, got {labels!r}")
+        if labels == "rollout" or self.model.head is None:
+            return None
+        if self.head_replay is None:
+            raise ConfigError("train.head_labels=finished trains the head from its replay: set train.head_replay > 0 "
+                              "(e.g. +ablation=head_finished)")
+        return FinishedEpisodes(math.ceil(int(self.cfg.task.max_steps) / int(self.cfg.train.rollout_steps)) + 1)
 
     def _head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
         """The head's mean loss on a minibatch, and on its mirror image with
