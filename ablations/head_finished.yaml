@@ -6,7 +6,8 @@
 # against 0.45 / 0.44 live at the CPU preset). Samples wait in a window of rollouts
 # (mosab/train/finished.py) and then enter a head replay of 32,768 samples (8 CPU-preset
 # rollouts), from which every minibatch step trains the head. Costs one more encoder
-# forward and backward per minibatch, and ~1.3 GB of held crops at the CPU preset.
+# forward and backward per minibatch (the update takes ~2x as long), and ~1.2 GB of
+# crops at the CPU preset (~30,000 samples waiting, 32,768 in the replay).
 arm: head_finished
 train:
   head_replay: 32768
