@@ -23,7 +23,6 @@ class FinishedEpisodes:
             raise ValueError(f"max_rollouts must be >= 1, got {max_rollouts}")
         self.max_rollouts = max_rollouts
         self.samples: list[TensorDict] = []
-        self.done: list[torch.Tensor] = []
         self.pending: list[torch.Tensor] = []
         self.dropped = 0
 
@@ -32,20 +31,22 @@ class FinishedEpisodes:
         samples whose episode has now ended, flat (None: none)."""
         if done.shape != samples.batch_size:
             raise ValueError(f"done {tuple(done.shape)} must match the samples' batch {tuple(samples.batch_size)}")
+        done = done.bool()
+        # what waits from earlier rollouts is an env's open episode: any done of this rollout closes it;
+        # in this rollout a sample's episode has ended once a done follows it (or is its own step)
+        closes = done.any(1, keepdim=True)
         self.samples.append(samples)
-        self.done.append(done.bool())
-        self.pending.append(torch.ones_like(self.done[-1]))
-        # a sample's episode has ended once a done follows it (or is its own step), in any later rollout
-        ended_after = torch.cat(self.done, 1).flip(1).cummax(1).values.flip(1)
+        self.pending.append(torch.ones_like(done))
         out = []
-        for i, part in enumerate(ended_after.split([d.shape[1] for d in self.done], 1)):
-            release = self.pending[i] & part
+        for i, pending in enumerate(self.pending):
+            ended = done.flip(1).cummax(1).values.flip(1) if i == len(self.pending) - 1 else closes
+            release = pending & ended
             if release.any():
                 out.append(self.samples[i][release])
-                self.pending[i] &= ~release
+                pending &= ~release
         while self.samples and (not self.pending[0].any() or len(self.samples) > self.max_rollouts):
             self.dropped += int(self.pending[0].sum())
-            del self.samples[0], self.done[0], self.pending[0]
+            del self.samples[0], self.pending[0]
         return torch.cat(out) if out else None
 
     def __len__(self) -> int:

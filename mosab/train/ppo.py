@@ -162,13 +162,12 @@ class Trainer:
                 lv = self.loss(mb)
                 loss = sum(lv[k] for k in LOSS_KEYS)
                 l_pred = None
-                if m.head is not None and self.head_finished is not None:  # only samples of ended episodes
-                    if replay:
-                        l_pred = self._head_loss(self._scaled_maps(self.head_replay.sample()), None)
+                if self.head_finished is not None:  # only samples of ended episodes, all from the replay
+                    l_pred = self._replay_head_loss() if replay else None
                 elif m.head is not None:
                     l_pred = self._head_loss(mb, feat)
                     if replay:  # as many earlier samples again: labels do not depend on the policy
-                        l_pred = 0.5 * (l_pred + self._head_loss(self._scaled_maps(self.head_replay.sample()), None))
+                        l_pred = 0.5 * (l_pred + self._replay_head_loss())
                 if l_pred is not None:
                     loss = loss + self.head_weight * l_pred
                     sums["loss_pred"] = sums.get("loss_pred", 0.0) + float(l_pred.detach())
@@ -217,6 +216,10 @@ class Trainer:
             raise ConfigError("train.head_labels=finished trains the head from its replay: set train.head_replay > 0 "
                               "(e.g. +ablation=head_finished)")
         return FinishedEpisodes(math.ceil(int(self.cfg.task.max_steps) / int(self.cfg.train.rollout_steps)) + 1)
+
+    def _replay_head_loss(self) -> torch.Tensor:
+        """The head's loss on a minibatch drawn from the head replay."""
+        return self._head_loss(self._scaled_maps(self.head_replay.sample()), None)
 
     def _head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
         """The head's mean loss on a minibatch, and on its mirror image with
