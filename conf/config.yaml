@@ -102,7 +102,7 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   head_mirror: false     # the head also learns from each minibatch mirrored left-right (mosab/agents/mirror.py; +ablation=head_mirror)
   head_replay: 0         # samples kept from earlier rollouts; each minibatch step also trains the head on as many of them (0: off; +ablation=head_replay)
   head_labels: rollout   # rollout: the head learns from the episodes in flight too | finished: only from ended ones, via the replay (+ablation=head_finished)
-  bf16: true             # bf16 autocast for the encoders (CPU AMX / GPU)
+  bf16: auto             # bf16 autocast for the encoders: auto = where the hardware computes bf16 (CPU AMX or AVX512-BF16, CUDA), float32 elsewhere (mosab/precision.py)
   channels_last: true
   fused_adam: true
   threads: 2             # torch threads

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import time
 
 import numpy as np
@@ -16,7 +15,8 @@ from omegaconf import OmegaConf
 
 from mosab import io
 from mosab.errors import ConfigError
-from mosab.runinfo import set_threads
+from mosab.precision import native_bf16
+from mosab.runinfo import cpu_model, set_threads
 
 
 def run(cfg, run_dir):
@@ -28,7 +28,7 @@ def run(cfg, run_dir):
         raise ConfigError(f"unknown benchmark {cfg.what!r}; choose one of: {', '.join(benches)} (mosab bench <what>)")
     set_threads(int(cfg.bench.threads), torch_too=False)
     result = benches[cfg.what](cfg)
-    result.update({"threads": int(cfg.bench.threads), "cpu": platform.processor() or platform.machine(),
+    result.update({"threads": int(cfg.bench.threads), "cpu": cpu_model(), "bf16_native_cpu": native_bf16("cpu"),
                    "cpu_count": os.cpu_count()})
     io.write_json(run_dir / "bench.json", result)
     print(json.dumps(result, sort_keys=True), flush=True)
@@ -227,7 +227,7 @@ def bench_train(cfg) -> dict:
         per_update = num_envs * int(cfg.train.rollout_steps)
         train_update(trainer)  # warm-up
         wall, t_update = time_train_updates(trainer, updates)
-        timers = dict(trainer.timers)
+        timers, trainer_bf16 = dict(trainer.timers), trainer.bf16
         del trainer  # its envs and batch buffers must not sit in memory beside the two processes below
     steps = per_update * updates
     out = {"what": "train", "num_envs": num_envs,
@@ -235,7 +235,7 @@ def bench_train(cfg) -> dict:
            "encoders": [str(cfg.model.encoder.coarse.name) if cfg.model.encoder.coarse else None,
                         str(cfg.model.encoder.fine.name) if cfg.model.encoder.fine else None],
            "rollout_steps": int(cfg.train.rollout_steps), "minibatch": int(cfg.train.minibatch),
-           "epochs": int(cfg.train.epochs), "bf16": bool(cfg.train.bf16), "updates": updates,
+           "epochs": int(cfg.train.epochs), "bf16": trainer_bf16, "updates": updates,
            "env_steps_per_s": round(steps / wall, 1),
            "share_env": round(timers["env"] / wall, 3),
            "share_forward": round(timers["forward"] / wall, 3),

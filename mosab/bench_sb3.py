@@ -41,6 +41,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from mosab.errors import ConfigError
+from mosab.precision import use_bf16
 
 VEC_KINDS = ("auto", "dummy", "subproc")
 
@@ -85,7 +86,7 @@ def bench_sb3(cfg) -> dict:
     print(f"median ratio mosab/sb3: {float(np.median(ratios)):.3f} (sb3 on {vec_kind})", flush=True)
     return {"what": "sb3", "num_envs": n, "rollout_steps": int(t.rollout_steps), "minibatch": int(t.minibatch),
             "epochs": int(t.epochs), "updates": updates, "repeats": pairs, "train_threads": threads,
-            "coarse_px": int(cfg.obs.coarse_px), "fine_px": int(cfg.obs.fine_px), "bf16": bool(t.bf16),
+            "coarse_px": int(cfg.obs.coarse_px), "fine_px": int(cfg.obs.fine_px), "bf16": use_bf16(t.bf16, cfg.device),
             "fusion": str(cfg.model.fusion), "head": str(cfg.model.head.name),
             "sb3_vec_env": vec_kind, "sb3_vec_probe_env_steps_per_s": probe,
             "mosab_env_steps_per_s": round(float(np.median(mosab_sps)), 1),
@@ -200,7 +201,7 @@ def _extractor_class():
             encoder = build_model(c, observation_space, int(c.world.geodesic.num_bins), int(c.task.history),
                                   int(c.task.num_categories)).encoder.module
             super().__init__(observation_space, encoder.out_dim + observation_space["state"].shape[0])
-            self.encoder, self.bf16 = encoder, bool(c.train.bf16)
+            self.encoder, self.bf16 = encoder, use_bf16(c.train.bf16, c.device)
 
         def forward(self, obs: dict) -> torch.Tensor:
             with torch.autocast(obs["state"].device.type, dtype=torch.bfloat16, enabled=self.bf16):

@@ -65,6 +65,25 @@ def versions() -> dict[str, str]:
     return out
 
 
+def cpu_model() -> str:
+    """The CPU's model name (speed figures depend on it: bf16 is native on some x86 CPUs only)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _bf16_native_cpu() -> bool | None:
+    try:
+        from mosab.precision import native_bf16
+    except ImportError:  # torch absent (tooling)
+        return None
+    return native_bf16("cpu")
+
+
 def run_info(seed: int, extra: dict | None = None) -> dict:
     """The contents of ``run.json``."""
     info = {
@@ -73,6 +92,8 @@ def run_info(seed: int, extra: dict | None = None) -> dict:
         "hostname": socket.gethostname(),
         "platform": platform.platform(),
         "cpu_count": os.cpu_count(),
+        "cpu": cpu_model(),
+        "bf16_native_cpu": _bf16_native_cpu(),  # train.bf16=auto follows it (mosab/precision.py)
         "start_time": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "git": git_revision(),
         "versions": versions(),

@@ -8,6 +8,7 @@ num_envs: null           # envs stepped together; null = world.num_envs
 # scored 21.5% unseen against the latest's 27.1%: see docs/learning.md)
 pick: latest
 stochastic: false        # learned agents: sample actions instead of the mean
+bf16: auto               # learned agents: auto = the checkpoint's train.bf16 where the hardware computes bf16, float32 elsewhere | true | false
 ground_truth_direction: false  # learned agents: a diagnostic, not the protocol: show the policy the true direction (a perfect predictor)
 # Deployment knobs of the paper's real-robot test (action_scale 0.55, inflate_m
 # 0.05, temperature 0.1).  Simulation evaluation keeps them neutral:

@@ -12,6 +12,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from mosab.agents import checkpoint_io
 from mosab.agents.actions import POLICY_ACTION
 from mosab.agents.policy import SearchModel
+from mosab.precision import eval_bf16
 
 #: config keys that shape the network: a checkpoint must agree on them
 ARCH_KEYS = ("model", "obs.coarse_px", "obs.fine_px", "task.num_categories", "task.history", "world.geodesic.num_bins")
@@ -126,7 +127,8 @@ def load_agent(cfg, task) -> LearnedAgent:
         raise _mismatch(ck_cfg, cfg, diff)
     model = checkpoint_io.load_model(st, task)
     ev = cfg.eval
+    device = next(model.encoder.parameters()).device
     return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
                         temperature=float(ev.get("temperature", 1.0)) * float(ck_cfg.model.head.temperature),
-                        bf16=bool(ck_cfg.train.bf16), inflate_m=float(ev.get("inflate_m", 0.0)),
+                        bf16=eval_bf16(ev.get("bf16", "auto"), ck_cfg.train.bf16, device), inflate_m=float(ev.get("inflate_m", 0.0)),
                         ground_truth_direction=bool(ev.get("ground_truth_direction", False)))

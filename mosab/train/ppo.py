@@ -28,6 +28,7 @@ from mosab.agents.encoders import scale_maps
 from mosab.agents.mirror import head_sample, mirror_batch
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError, Stopped, TrainingDiverged
+from mosab.precision import use_bf16
 from mosab.progress import Progress
 from mosab.registry import get
 from mosab.task.core import build_task
@@ -48,6 +49,7 @@ class Trainer:
         self.cfg, self.run_dir, t = cfg, run_dir, cfg.train
         runinfo.set_threads(int(t.threads))
         self.device = torch.device(cfg.device)
+        self.bf16 = use_bf16(t.bf16, self.device)  # train.bf16=auto: only where the hardware computes it
         self.curriculum = get("curriculum", cfg.curriculum.name)(
             seed=int(cfg.seed), **{k: v for k, v in cfg.curriculum.items() if k != "name"})
         self.grad_stop = get("grad_stop", cfg.grad_stop.name)
@@ -86,8 +88,7 @@ class Trainer:
 
     # -- acting -----------------------------------------------------------------
     def _autocast(self):
-        enabled = bool(self.cfg.train.bf16)
-        return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=enabled)
+        return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16)
 
     def act(self, td: TensorDict, temperature: float = 1.0) -> TensorDict:
         """Encoder, actor, critic and head on ``td`` (no grad); writes the env
@@ -251,7 +252,7 @@ class Trainer:
         """The batch's map crops as the encoders compute on them (bf16 when autocast
         is on), converted once for all epochs."""
         t = self.cfg.train
-        dtype = torch.bfloat16 if bool(t.bf16) else torch.float32
+        dtype = torch.bfloat16 if self.bf16 else torch.float32
         fmt = torch.channels_last if bool(t.channels_last) else torch.contiguous_format
         for key in ("coarse_map", "fine_map"):
             td[key] = scale_maps(td[key], dtype, fmt)
