@@ -152,6 +152,7 @@ report:                  # `mosab report <folders> [name=...]`, and after every 
   paired_resamples: 2000 # two-level bootstrap of the paired comparisons
   seed: 0                # the bootstrap's seed: the report is a pure function of the run folders
   trajectories: 4        # episodes in the trajectory grid (from eval.figures of each arm)
+  records: false         # also copy what it reads of each run to <report>/runs/<arm>_s<seed>/ (~0.5 MB each, no checkpoints): `mosab report <report>/runs` rebuilds it
 
 export:                  # `mosab export checkpoint=<run dir, file or shipped name>`: a standalone policy file for a robot
   format: torch_export   # torch_export: an ExportedProgram (.pt2) that loads with plain torch, without mosab | checkpoint: a shipped agent (mosab/ship.py)

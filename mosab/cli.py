@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
 def _report_args(args: list[str]) -> list[str]:
     """`mosab report <folder> ... [name=x]` -> Hydra overrides of the ``report`` node."""
     folders = [a for a in args if "=" not in a and not a.startswith("-")]
-    rest = [f"report.{a}" if a.split("=")[0] in ("name", "out", "reference", "note") else a
+    rest = [f"report.{a}" if a.split("=")[0] in ("name", "out", "reference", "note", "records") else a
             for a in args if a not in folders]
     if not folders:
         return rest

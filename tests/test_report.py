@@ -83,6 +83,24 @@ def test_regenerating_from_the_files_alone_gives_the_same_report(sweep, tmp_path
         (sweep / "reports" / "tiny" / "summary.csv").read_text()
 
 
+def test_a_report_with_records_rebuilds_from_them_alone_after_the_runs_are_gone(sweep, tmp_path):
+    runs = tmp_path / "sweep"
+    shutil.copytree(sweep / "sweep", runs)
+    res = run_mosab("report", str(runs), "name=kept", "records=true", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = tmp_path / "reports" / "kept"
+    records = sorted(p.name for p in (out / "runs").iterdir())
+    assert records == sorted(f"{arm}_s{seed}" for arm in ARMS for seed in (0, 1))
+    kept = [p for p in (out / "runs").rglob("*") if p.is_file()]
+    assert not [p for p in kept if p.suffix in (".pt", ".mp4")] and (out / "runs" / "ours_s0" / "metrics.csv").is_file()
+    first = (out / "report.md").read_text()
+    shutil.rmtree(runs)  # the run folders are gone: the report's own copy is enough
+    res = run_mosab("report", str(out / "runs"), "name=kept", "records=true", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (out / "report.md").read_text() == first
+    assert (out / "summary.csv").read_text() == (sweep / "reports" / "tiny" / "summary.csv").read_text()
+
+
 def test_reports_combine_folders(sweep, tmp_path):
     res = run_mosab("+ablation=oracle", "preset=smoke", f"hydra.run.dir={tmp_path}/oracle", cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]

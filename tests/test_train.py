@@ -461,3 +461,19 @@ def test_head_finished_trains_the_head_only_on_episodes_that_have_ended(tmp_path
         trainer(tmp_path / "bad", "train.head_labels=finished")
     with pytest.raises(ConfigError, match="train.head_labels must be rollout or finished"):
         trainer(tmp_path / "bad2", "train.head_labels=all")
+
+
+def test_bf16_auto_follows_the_hardware_and_bad_values_name_the_key(tmp_path, monkeypatch):
+    from mosab import precision
+
+    for native in (True, False):
+        monkeypatch.setattr(precision, "native_bf16", lambda device="cpu", n=native: n)
+        assert precision.use_bf16("auto") is native and trainer(tmp_path, "train.bf16=auto").bf16 is native
+        assert precision.use_bf16(True) and not precision.use_bf16(False)  # forced either way
+        # an evaluation keeps a bf16 checkpoint's setting only where bf16 is native, never a float32 one's
+        assert precision.eval_bf16("auto", True) is native and not precision.eval_bf16("auto", False)
+        assert precision.eval_bf16(True, False) and not precision.eval_bf16(False, True)
+    with pytest.raises(ConfigError, match="train.bf16 must be auto, true or false, got 'yes'"):
+        trainer(tmp_path, "train.bf16=yes")
+    with pytest.raises(ConfigError, match="eval.bf16 must be auto, true or false, got 1"):
+        precision.eval_bf16(1, True)

@@ -17,10 +17,13 @@ import pandas as pd
 from mosab import io
 from mosab.errors import ConfigError
 from mosab.report import plots
-from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs
+from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs, load_run
 from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, markdown_outcomes, markdown_paired,
                                  markdown_table, outcome_table, paired_rows, summary_table)
-from mosab.run_folder import EVAL_DIR, block_config, k_span
+from mosab.run_folder import EVAL_DIR, block_config, copy_record, k_span
+
+#: ``<report>/runs/<arm>_s<seed>/``: the report's copy of its runs (``report.records``)
+RECORDS_DIR = "runs"
 
 #: display names and the paper's row order; other arms follow, sorted
 LABELS = {"random": "Random", "map_only": "Map-only", "goal_prediction": "Goal prediction", "sgolam": "SGoLAM",
@@ -32,16 +35,18 @@ RUN_KEYS = ("seed", "arm", "command", "what", "checkpoint")
 
 def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours", note: str = "",
           resamples: int = 10_000, paired_resamples: int = 2_000, seed: int = 0,
-          trajectories: int = 4) -> Path:
+          trajectories: int = 4, records: bool = False) -> Path:
     roots = [Path(r) for r in roots]
     arms = by_arm(find_runs(roots))
+    out_dir = Path(out_dir)
+    if records:  # the report's own copy of its runs: it can be rebuilt from out_dir/runs alone
+        arms = {a: [_record(r, out_dir / RECORDS_DIR) for r in runs] for a, runs in arms.items()}
     labels = arm_labels(arms)
     arms = {a: arms[a] for a in labels}
     failed = [f for f in find_failed(roots) if f.command in ("train", None)]  # listed, never tabled
     blocks = sorted({b for runs in arms.values() for r in runs for b in r.evals}, key=_block_order)
     if reference not in arms:
         reference = next(iter(arms))
-    out_dir = Path(out_dir)
     note = note or str((arms[reference][0].config.get("report") or {}).get("note") or "")  # the study's own note
     summary = summary_table(arms, blocks, resamples, seed)
     paired = paired_rows(arms, reference, blocks, paired_resamples, seed)
@@ -60,6 +65,13 @@ def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours
     text = render(name, arms, labels, blocks, summary, paired, reference, images, out_dir, note, outcomes,
                   failed)
     return io.write_text(out_dir / "report.md", text)
+
+
+def _record(run: RunRecord, records_dir: Path) -> RunRecord:
+    """``run`` read back from its copy in ``records_dir`` (a run already there is kept as is)."""
+    if records_dir.resolve() in run.path.resolve().parents:
+        return run
+    return load_run(copy_record(run.path, records_dir / f"{run.arm}_s{run.seed}"))
 
 
 def _block_order(block: str):
@@ -283,7 +295,8 @@ def from_config(rc, roots: list, default_name: str) -> Path:
     name = str(rc.name or default_name)
     return build([Path(str(r)) for r in roots], Path(str(rc.out)) / name, name=name, reference=str(rc.reference),
                  note=str(rc.note or ""), resamples=int(rc.resamples), paired_resamples=int(rc.paired_resamples),
-                 seed=int(rc.seed), trajectories=int(rc.trajectories))
+                 seed=int(rc.seed), trajectories=int(rc.trajectories),
+                 records=bool(rc.get("records", False)))
 
 
 def run(cfg, run_dir: Path) -> dict:
