@@ -194,24 +194,32 @@ def test_why_episodes_fail_table_is_the_mean_over_seeds_and_old_folders_show_a_d
     assert set(table.arm) == {"ours"}
 
 
-def test_the_failure_table_splits_stuck_robots_pressing_an_obstacle_from_stalled_ones(tmp_path):
+def test_the_failure_table_splits_stuck_robots_pressing_an_obstacle_turning_or_standing_still(tmp_path):
     run = tmp_path / "runs" / "a"
-    _run_folder(run, "ours", 0, ["success", "stuck", "stuck", "timeout_moving"])
+    _run_folder(run, "ours", 0, ["success", "stuck", "stuck", "timeout_moving", "stuck", "timeout_moving"])
     for block in ("seen", "unseen"):
         df = pd.read_csv(run / "eval" / block / "episodes.csv")
-        df["window_collisions"] = [0, 100, 0, 30]  # one stuck robot pressed into a wall, one stalled in the open
-        df["window_v"] = [0.6, 0.0, -0.02, 0.5]  # the one in the open stands still
+        df["window_collisions"] = [0, 100, 0, 30, 0, 0]  # one stuck robot pressed into a wall, two in the open
+        df["window_v"] = [0.6, 0.0, -0.02, 0.5, 0.01, 0.7]  # both in the open drive nowhere...
+        df["window_w_abs"] = [0.1, 0.0, 0.05, 0.2, 0.98, 0.1]  # ... one stands still, one spins on the spot
         df.to_csv(run / "eval" / block / "episodes.csv", index=False)
     md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
     assert md.count("| Method | Success | Timed out while moving | Stuck | Collision limit | "
-                    "Stuck, of which pressing an obstacle | Stuck, of which standing still in open space | seeds |") == 2
-    assert md.count("| Ours | 25.0 | 25.0 | 50.0 | 0.0 | 25.0 | 25.0 | 1 |") == 2
-    for block in ("seen", "unseen"):  # a stuck robot circling in the open is in neither sub-column
+                    "Stuck, of which pressing an obstacle | Stuck, of which turning on the spot | "
+                    "Stuck, of which standing still in open space | seeds |") == 2
+    assert md.count("| Ours | 16.7 | 33.3 | 50.0 | 0.0 | 16.7 | 16.7 | 16.7 | 1 |") == 2
+    for block in ("seen", "unseen"):  # a stuck robot circling in the open is in none of the sub-columns
         df = pd.read_csv(run / "eval" / block / "episodes.csv")
-        df["window_v"] = [0.6, 0.0, 0.4, 0.5]
+        df["window_v"] = [0.6, 0.0, 0.4, 0.5, 0.3, 0.7]
         df.to_csv(run / "eval" / block / "episodes.csv", index=False)
     md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
-    assert md.count("| Ours | 25.0 | 25.0 | 50.0 | 0.0 | 25.0 | 0.0 | 1 |") == 2
+    assert md.count("| Ours | 16.7 | 33.3 | 50.0 | 0.0 | 16.7 | 0.0 | 0.0 | 1 |") == 2
+    for block in ("seen", "unseen"):  # a folder from before window_w_abs: no turning column, the rest as before
+        df = pd.read_csv(run / "eval" / block / "episodes.csv").drop(columns="window_w_abs")
+        df["window_v"] = [0.6, 0.0, -0.02, 0.5, 0.01, 0.7]
+        df.to_csv(run / "eval" / block / "episodes.csv", index=False)
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    assert "turning on the spot |" not in md and md.count("| Ours | 16.7 | 33.3 | 50.0 | 0.0 | 16.7 | 33.3 | 1 |") == 2
 
 
 def test_a_report_of_old_folders_without_outcomes_still_builds(tmp_path):

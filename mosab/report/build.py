@@ -18,7 +18,7 @@ from mosab import io
 from mosab.errors import ConfigError
 from mosab.report import plots
 from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs, load_run
-from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, markdown_outcomes, markdown_paired,
+from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, TURNING_W, markdown_outcomes, markdown_paired,
                                  markdown_table, outcome_table, paired_rows, summary_table)
 from mosab.run_folder import EVAL_DIR, block_config, copy_record, k_span
 
@@ -116,8 +116,9 @@ def render(name, arms, labels, blocks, summary, paired, reference, images, out_d
                       "found; the step limit while still moving; the step limit after getting less than "
                       "`eval.stuck_m` (straight line) over the last `eval.stuck_window_s` seconds (stuck); more "
                       "than `task.max_collisions` collision steps. Of the stuck ones: pressing an obstacle (at "
-                      f"least {PRESSED_COLLISIONS} collision steps in that window), and standing still in open "
-                      f"space (fewer collisions, mean linear command below {STILL_V} of its range)."
+                      f"least {PRESSED_COLLISIONS} collision steps in that window), and, with fewer collisions and a "
+                      f"mean linear command below {STILL_V} of its range, turning on the spot (mean angular "
+                      f"command at least {TURNING_W} of its range) or standing still in open space."
                       + (" – = evaluated before outcomes were recorded." if "| – |" in fail else ""), "", fail, ""]
     lines += ["## Figures", ""]
     captions = {"curves": "Learning curves", "by_k": "Success by number of objects (95% CI over seeds)",

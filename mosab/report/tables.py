@@ -20,20 +20,32 @@ OUTCOME_TITLES = {"success": "Success", "timeout_moving": "Timed out while movin
 #: the stuck episodes whose robot pressed into an obstacle (>= this many collisions in the
 #: outcome's window, episodes.csv ``window_collisions``); the rest stalled in open space
 PRESSED_COLLISIONS = 10
-#: ... and, of those in open space, the ones standing still: mean linear command over the
-#: window (``window_v``, of the world's [-1, 1]) below this; a learnt stop, or forward and back in turn
+#: ... and, of those in open space, the ones not driving: mean linear command over the
+#: window (``window_v``, of the world's [-1, 1]) below this; a learnt stop, forward and back
+#: in turn, or turning on the spot
 STILL_V = 0.1
+#: ... of which turning on the spot: mean |angular command| (``window_w_abs``) at least this
+TURNING_W = 0.5
 #: the stuck episodes' sub-columns: outcome key -> title
 STUCK_SPLITS = {"stuck_pressing": "of which pressing an obstacle",
+                "stuck_turning": "of which turning on the spot",
                 "stuck_still": "of which standing still in open space"}
+_NEEDS = {"stuck_pressing": ("window_collisions",), "stuck_turning": ("window_collisions", "window_v", "window_w_abs"),
+          "stuck_still": ("window_collisions", "window_v")}
 
 
 def _stuck_split(df: pd.DataFrame, key: str) -> pd.Series | None:
-    """Per episode: stuck and in the sub-column ``key`` (None: the columns it needs are missing)."""
-    if "window_collisions" not in df or (key == "stuck_still" and "window_v" not in df):
+    """Per episode: stuck and in the sub-column ``key`` (None: the columns it needs are missing;
+    a folder from before ``window_w_abs`` counts a robot turning on the spot as standing still)."""
+    if any(c not in df for c in _NEEDS[key]):
         return None
     pressing = df["window_collisions"] >= PRESSED_COLLISIONS
-    sel = pressing if key == "stuck_pressing" else ~pressing & (df["window_v"].abs() < STILL_V)
+    if key == "stuck_pressing":
+        sel = pressing
+    else:
+        idle = ~pressing & (df["window_v"].abs() < STILL_V)
+        turning = df["window_w_abs"] >= TURNING_W if "window_w_abs" in df else pd.Series(False, index=df.index)
+        sel = idle & turning if key == "stuck_turning" else idle & ~turning
     return (df["outcome"] == "stuck") & sel
 
 
