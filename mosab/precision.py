@@ -13,9 +13,6 @@ import torch
 
 from mosab.errors import ConfigError
 
-SETTINGS = ("auto", True, False)
-
-
 def native_bf16(device: torch.device | str = "cpu") -> bool:
     """Whether ``device`` computes bf16 matmuls and convolutions in hardware."""
     device = torch.device(device)
@@ -32,7 +29,7 @@ def use_bf16(setting, device: torch.device | str = "cpu", key: str = "train.bf16
     """``setting`` (``auto``, true or false, as ``key`` gives it) resolved for ``device``."""
     if isinstance(setting, str) and setting.lower() in ("true", "false"):  # a YAML string, e.g. from an env var
         setting = setting.lower() == "true"
-    if setting not in SETTINGS or (setting != "auto" and not isinstance(setting, bool)):
+    if not (setting == "auto" or isinstance(setting, bool)):
         raise ConfigError(f"{key} must be auto, true or false, got {setting!r}")
     return native_bf16(device) if setting == "auto" else setting
 
