@@ -408,6 +408,24 @@ def test_forward_only_maps_the_policy_action_onto_forward_speeds(action):
     assert torch.equal(get("action", action)().to_env(a), a.clamp(-1, 1))  # the paper: reverse allowed
 
 
+@pytest.mark.parametrize("linear_init, command", [(0.0, 0.5), (0.6, 0.8)])
+def test_linear_init_sets_the_initial_mean_speed_and_nothing_else(tmp_path, linear_init, command):
+    from tensordict import TensorDict
+
+    tr = trainer(tmp_path, f"model.action.linear_init={linear_init}", "train.bf16=false")
+    obs = tr.task.observe()
+    td = TensorDict({k: torch.from_numpy(np.ascontiguousarray(obs[k])) for k in ("coarse_map", "fine_map", "state")},
+                    batch_size=[tr.task.num_envs])
+    with torch.no_grad():
+        tr.model.encode(td)
+        tr.model.actor(td)
+    mean_command = tr.model.action.to_env(td["loc"])
+    assert torch.allclose(mean_command[:, 0], torch.full_like(mean_command[:, 0], command), atol=0.02)
+    assert mean_command[:, 1].abs().max() < 0.05  # turning still starts neutral
+    with pytest.raises(ConfigError, match="model.action.linear_init must be in"):
+        trainer(tmp_path / "bad", "model.action.linear_init=1.0")
+
+
 def test_the_periodic_evaluation_runs_on_the_evaluations_batch_not_the_trainings(tmp_path):
     tr = trainer(tmp_path, "world.num_envs=4", "eval.num_envs=2", "train.eval_scenes=1",
                  "train.eval_episodes_per_scene=2")

@@ -11,6 +11,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import IndependentNormal, OneHotCategorical, ProbabilisticActor, TanhNormal
 
+from mosab.errors import ConfigError
 from mosab.registry import register
 
 #: The sampled policy action (what log-probabilities refer to) and its log-probability;
@@ -41,20 +42,34 @@ class _Action:
     def to_env(self, action: torch.Tensor) -> torch.Tensor:
         return action.clamp(-1.0, 1.0)
 
+    def init_actor(self, actor: ProbabilisticActor) -> None:
+        """Set what the generic orthogonal init (mosab/agents/policy.py) leaves at zero."""
+
 
 class _Continuous(_Action):
     """``reverse=False`` (the config's default) drives forward only: the linear command
     is (v + 1) / 2 of the clipped policy action, so the policy's neutral output (0) is
     half speed ahead, not a stop, and forward and backward cannot average out into
     standing still. ``reverse=True`` is the paper's [-1, 1], and what a checkpoint
-    whose config predates the key gets."""
+    whose config predates the key gets.
+
+    ``linear_init`` is the initial mean of the linear action (before any squashing): forward-only,
+    0 starts at half speed and 0.6 at 0.8 of full speed; what PPO learns from it is free."""
 
     distribution_class: type
     distribution_kwargs: dict
 
-    def __init__(self, log_std_init: float = 0.0, reverse: bool = True, **_):
+    def __init__(self, log_std_init: float = 0.0, reverse: bool = True, linear_init: float = 0.0, **_):
         self.log_std_init = log_std_init
         self.reverse = bool(reverse)
+        self.linear_init = float(linear_init)
+        if not -1.0 < self.linear_init < 1.0:
+            raise ConfigError(f"model.action.linear_init must be in (-1, 1), got {linear_init}")
+
+    def init_actor(self, actor):
+        scale_param = next(m for m in actor.modules() if isinstance(m, _ScaleParam))
+        with torch.no_grad():
+            scale_param.loc.bias[0] = self.linear_init
 
     def to_env(self, action: torch.Tensor) -> torch.Tensor:
         action = action.clamp(-1.0, 1.0)

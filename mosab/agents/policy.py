@@ -119,6 +119,7 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     critic = ValueOperator(_Critic(body(), m.hidden, bool(m.get("critic_map_grad", True))),
                            in_keys=["map_feat", "state"])
     _init(actor, critic)
+    action.init_actor(actor)
     encoder = TensorDictModule(map_encoder, ["coarse_map", "fine_map"], ["map_feat"])
     return SearchModel(encoder, actor, critic, head, action, head_index, num_bins, head_encoder)
 
