@@ -222,6 +222,26 @@ def test_the_failure_table_splits_stuck_robots_pressing_an_obstacle_turning_or_s
     assert "turning on the spot |" not in md and md.count("| Ours | 16.7 | 33.3 | 50.0 | 0.0 | 16.7 | 33.3 | 1 |") == 2
 
 
+def test_how_the_robots_drive_is_path_over_time_per_episode_then_the_mean_over_seeds(tmp_path):
+    _run_folder(tmp_path / "runs" / "a", "ours", 0, ["success", "stuck", "success", "stuck"])
+    _run_folder(tmp_path / "runs" / "b", "ours", 1, ["success", "stuck", "success", "stuck"])
+    _run_folder(tmp_path / "runs" / "c", "sgolam", 0, None)  # no path_length: no row
+    for run, paths, collisions in (("a", [10.0, 4.0, 10.0, 4.0], [0, 50, 0, 50]), ("b", [20.0] * 4, [10] * 4)):
+        for block in ("seen", "unseen"):
+            f = tmp_path / "runs" / run / "eval" / block / "episodes.csv"
+            df = pd.read_csv(f)
+            df["steps"] = [100, 1000, 100, 1000]  # 10 s and 100 s at the default 10 Hz
+            df["path_length"], df["collisions"] = paths, collisions
+            df.to_csv(f, index=False)
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    assert md.count("| Method | Mean speed (m/s) | Path per episode (m) | Collision steps per 100 steps | seeds |") == 2
+    # seed 0: speeds 1.0 / 0.04 -> 0.52, paths 7, collisions 0 / 5 per 100 -> 2.5;
+    # seed 1: speeds 2.0 / 0.2 -> 1.1, paths 20, collisions 10 / 1 -> 5.5
+    assert md.count("| Ours | 0.81 | 13.5 | 4.0 | 2 |") == 2
+    table = pd.read_csv(tmp_path / "out" / "driving.csv")
+    assert set(table.arm) == {"ours"} and set(table.metric) == {"speed_mps", "path_m", "collisions_per_100"}
+
+
 def test_a_report_of_old_folders_without_outcomes_still_builds(tmp_path):
     for seed in (0, 1):
         _run_folder(tmp_path / "runs" / str(seed), "ours", seed, None)

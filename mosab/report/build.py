@@ -18,8 +18,9 @@ from mosab import io
 from mosab.errors import ConfigError
 from mosab.report import plots
 from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs, load_run
-from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, TURNING_W, markdown_outcomes, markdown_paired,
-                                 markdown_table, outcome_table, paired_rows, summary_table)
+from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, TURNING_W, driving_table,
+                                 markdown_driving, markdown_outcomes, markdown_paired, markdown_table, outcome_table,
+                                 paired_rows, summary_table)
 from mosab.run_folder import EVAL_DIR, block_config, copy_record, k_span
 
 #: ``<report>/runs/<arm>_s<seed>/``: the report's copy of its runs (``report.records``)
@@ -51,9 +52,11 @@ def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours
     summary = summary_table(arms, blocks, resamples, seed)
     paired = paired_rows(arms, reference, blocks, paired_resamples, seed)
     outcomes = outcome_table(arms, blocks)
+    driving = driving_table(arms, blocks)
     io.atomic_write(out_dir / "summary.csv", lambda p: summary.to_csv(p, index=False, float_format="%.6g"))
     io.atomic_write(out_dir / "paired.csv", lambda p: paired.to_csv(p, index=False, float_format="%.6g"))
     io.atomic_write(out_dir / "outcomes.csv", lambda p: outcomes.to_csv(p, index=False, float_format="%.6g"))
+    io.atomic_write(out_dir / "driving.csv", lambda p: driving.to_csv(p, index=False, float_format="%.6g"))
     images = {
         "curves": plots.learning_curves(arms, labels, out_dir / "learning_curves.png"),
         "by_k": plots.success_by_k(summary, labels, blocks, out_dir / "success_by_k.png") if blocks else None,
@@ -63,7 +66,7 @@ def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours
             trajectories) if blocks else None,
     }
     text = render(name, arms, labels, blocks, summary, paired, reference, images, out_dir, note, outcomes,
-                  failed)
+                  failed, driving)
     return io.write_text(out_dir / "report.md", text)
 
 
@@ -87,7 +90,8 @@ def arm_labels(arms: dict) -> dict[str, str]:
 
 
 def render(name, arms, labels, blocks, summary, paired, reference, images, out_dir: Path, note: str,
-           outcomes: pd.DataFrame | None = None, failed: list[FailedRun] = ()) -> str:
+           outcomes: pd.DataFrame | None = None, failed: list[FailedRun] = (),
+           driving: pd.DataFrame | None = None) -> str:
     runs = [r for rs in arms.values() for r in rs]
     lines = [f"# mosab report: {name}", ""]
     if note:
@@ -120,6 +124,10 @@ def render(name, arms, labels, blocks, summary, paired, reference, images, out_d
                       f"mean linear command below {STILL_V} of its range, turning on the spot (mean angular "
                       f"command at least {TURNING_W} of its range) or standing still in open space."
                       + (" – = evaluated before outcomes were recorded." if "| – |" in fail else ""), "", fail, ""]
+        drive = markdown_driving(driving, block, labels) if driving is not None else ""
+        if drive:
+            lines += [f"**How the robots drive** on {block} apartments (mean over episodes, then over seeds; "
+                      "speed = path length over the episode's duration):", "", drive, ""]
     lines += ["## Figures", ""]
     captions = {"curves": "Learning curves", "by_k": "Success by number of objects (95% CI over seeds)",
                 "trajectories": "The same unseen episodes, side by side (final semantic maps; first seed)"}
@@ -130,7 +138,8 @@ def render(name, arms, labels, blocks, summary, paired, reference, images, out_d
     lines += _metadata(arms, labels)
     lines += ["## Files", "", "`summary.csv` holds every number of the tables (arm, block, metric, k, mean, ci_low, "
               "ci_high, seeds, episodes); `paired.csv` the paired comparisons; `outcomes.csv` why episodes fail "
-              "(arm, block, outcome, mean, seeds). Regenerate with "
+              "(arm, block, outcome, mean, seeds); `driving.csv` how the robots drive (arm, block, metric, mean, "
+              "seeds). Regenerate with "
               f"`mosab report <run folders> name={name}`.", ""]
     return "\n".join(lines)
 

@@ -199,6 +199,50 @@ def outcome_table(arms: dict[str, list[RunRecord]], blocks: list[str]) -> pd.Dat
     return pd.DataFrame(rows, columns=["arm", "block", "outcome", "mean", "seeds"])
 
 
+#: how the robots drive (episodes.csv columns): metric -> column title
+DRIVING_TITLES = {"speed_mps": "Mean speed (m/s)", "path_m": "Path per episode (m)",
+                  "collisions_per_100": "Collision steps per 100 steps"}
+
+
+def driving_table(arms: dict[str, list[RunRecord]], blocks: list[str]) -> pd.DataFrame:
+    """Long table: arm, block, metric, mean (each seed's mean over its episodes, averaged
+    over seeds), seeds.  Speed is the path driven over the episode's time (its steps at
+    the run's ``world.robot.control_hz``), so a robot that covers less ground than another
+    shows it even where both time out."""
+    rows = []
+    for block in blocks:
+        for arm, runs in arms.items():
+            per_seed = []
+            for r in runs:
+                df = r.evals.get(block)
+                if df is None or not len(df) or not {"path_length", "steps", "collisions"} <= set(df):
+                    continue
+                hz = float(((r.config.get("world") or {}).get("robot") or {}).get("control_hz", 10.0))
+                steps = df["steps"].clip(lower=1)
+                per_seed.append({"speed_mps": float((df["path_length"] * hz / steps).mean()),
+                                 "path_m": float(df["path_length"].mean()),
+                                 "collisions_per_100": float((100 * df["collisions"] / steps).mean())})
+            for metric in DRIVING_TITLES if per_seed else ():
+                rows.append({"arm": arm, "block": block, "metric": metric,
+                             "mean": float(np.mean([v[metric] for v in per_seed])), "seeds": len(per_seed)})
+    return pd.DataFrame(rows, columns=["arm", "block", "metric", "mean", "seeds"])
+
+
+def markdown_driving(driving: pd.DataFrame, block: str, labels: dict[str, str]) -> str:
+    sub = driving[driving.block == block]
+    if sub.empty:
+        return ""
+    lines = ["| Method | " + " | ".join(DRIVING_TITLES.values()) + " | seeds |",
+             "|---|" + "---:|" * (len(DRIVING_TITLES) + 1)]
+    for arm in labels:
+        rows = sub[sub.arm == arm].set_index("metric")
+        if rows.empty:
+            continue
+        cells = [f"{rows.loc[m, 'mean']:.{2 if m == 'speed_mps' else 1}f}" for m in DRIVING_TITLES]
+        lines.append(f"| {labels[arm]} | " + " | ".join([*cells, str(int(rows['seeds'].max()))]) + " |")
+    return "\n".join(lines)
+
+
 def markdown_outcomes(outcomes: pd.DataFrame, block: str, labels: dict[str, str]) -> str:
     """One row per arm, one column per outcome (percent); "–" for an arm whose
     evaluations have no outcomes, no table when none has."""
