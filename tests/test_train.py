@@ -431,6 +431,7 @@ def test_the_periodic_evaluation_runs_on_the_evaluations_batch_not_the_trainings
                  "train.eval_episodes_per_scene=2")
     result = tr.periodic_eval()
     assert tr.task.num_envs == 4 and tr._eval_task.num_envs == 2 and result["eval_episodes"] == 2
+    assert result["time_eval_s"] > 0  # metrics.csv shows what the periodic evaluation costs
 
 
 def test_finished_episodes_release_a_sample_once_a_done_closes_its_episode():

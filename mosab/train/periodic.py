@@ -3,7 +3,7 @@ training scenes, prediction-only with deterministic actions (as the paper
 selects its best checkpoint)."""
 from __future__ import annotations
 
-import numpy as np
+import time
 
 from mosab.agents.learned import LearnedAgent
 from mosab.task.episodes import SceneSubset, episode_set
@@ -22,8 +22,10 @@ def evaluate_training_policy(trainer) -> dict:
         trainer._eval_episodes = episode_set(subset, trainer._eval_task.task_cfg, int(t.eval_episodes_per_scene),
                                              seed=int(cfg.eval.seed))
     agent = LearnedAgent(trainer.model, deterministic=True, bf16=trainer.bf16)
+    start = time.perf_counter()
     trainer.modules.eval()
     df = run_episodes(agent, trainer._eval_task, trainer._eval_episodes)
     trainer.modules.train()
     return {"eval_success": float(df["success"].mean()), "eval_spl": float(df["spl"].mean()),
-            "eval_progress": float(df["progress"].mean()), "eval_episodes": int(len(df))}
+            "eval_progress": float(df["progress"].mean()), "eval_episodes": int(len(df)),
+            "time_eval_s": round(time.perf_counter() - start, 3)}  # what it adds to training's wall time
