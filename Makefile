@@ -22,8 +22,9 @@ run: $(STAMP)
 world: $(STAMP)
 	$(BIN)/mosab show world
 
+# one worker per core, each test file on one worker (module fixtures are built once)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 bench: $(STAMP)
 	$(BIN)/mosab bench world

@@ -134,8 +134,10 @@ def test_every_ablation_composes_and_trains(tmp_path):
     # `pretrained` starts from model.init=pretrained/cpu.pt (relative to the cwd): a smoke-sized one here
     (tmp_path / "pretrained").mkdir()
     write_init(tmp_path / "pretrained" / "cpu.pt", trainer(tmp_path / "init").model, {"made_by": "this test"})
+    # one evaluation block and the smoke preset's episode length for every arm (paper_length sets 3,500)
     res = run_mosab("-m", "+ablation=glob(*)", "preset=smoke", "train.total_steps=128", "train.eval_every=0",
-                    f"hydra.sweep.dir={tmp_path}/sweep", cwd=tmp_path, timeout=900)
+                    "task.max_steps=200", "eval.splits.seen=null", f"hydra.sweep.dir={tmp_path}/sweep", cwd=tmp_path,
+                    timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     runs = sorted((tmp_path / "sweep").glob("*/run.json"))
     arms = {json.loads(p.read_text())["arm"] for p in runs}
@@ -144,7 +146,8 @@ def test_every_ablation_composes_and_trains(tmp_path):
     for p in runs:  # learned arms train; baseline arms (agent=...) are only evaluated; all are evaluated
         learned = json.loads(p.read_text())["choices"]["agent"] is None
         assert (p.parent / "train_summary.json").is_file() == learned, p
-        assert all((p.parent / "eval" / b / "episodes.csv").is_file() for b in ("seen", "unseen")), p
+        blocks = {b.name for b in (p.parent / "eval").iterdir()}
+        assert blocks == {"unseen"} and (p.parent / "eval" / "unseen" / "episodes.csv").is_file(), p
 
 
 def test_paper_curriculum_schedule():

@@ -30,8 +30,8 @@ RECORDS_DIR = "runs"
 LABELS = {"random": "Random", "map_only": "Map-only", "goal_prediction": "Goal prediction", "sgolam": "SGoLAM",
           "ours": "Ours"}
 LAST = {"oracle": "Oracle (ground truth)"}
-#: config keys that differ between runs of one arm by design (not part of an arm's identity)
-RUN_KEYS = ("seed", "arm", "command", "what", "checkpoint")
+#: config keys that differ between runs of one arm by design, or say nothing about how it trained
+RUN_KEYS = ("seed", "arm", "command", "what", "checkpoint", "report")  # report: how a study is written up
 
 
 def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours", note: str = "",
