@@ -215,9 +215,10 @@ def test_every_action_parametrisation_and_head_exports_like_the_agent(tmp_path, 
     task = build_task(cfg)
     from mosab.agents.policy import build_model
 
+    torch.manual_seed(0)  # the init draws from torch's global generator: whatever ran before in this process
     model = build_model(cfg, task.observe(), task.num_bins, cfg.task.history, cfg.task.num_categories)
     last = [m for m in model.actor.modules() if isinstance(m, torch.nn.Linear)][-1]
-    last.weight.data.mul_(300.0)  # init's 0.01 gain gives ~0 actions: make them reach the squashing/clipping
+    last.weight.data.mul_(1000.0)  # init's 0.01 gain gives ~0 actions: make them reach the squashing/clipping
     ck = tmp_path / "ck.pt"
     torch.save({"config": OmegaConf.to_container(cfg, resolve=True), "model": model.modules().state_dict()}, ck)
     job = OmegaConf.merge(cfg, {"checkpoint": str(ck)})

@@ -21,6 +21,7 @@ train:
   eval_scenes: 2
   checkpoint_every: 2
   bf16: false
+  threads: 1             # tests run one pytest-xdist worker per core
 eval:
   num_scenes: 2
   episodes_per_scene: 2
