@@ -86,6 +86,11 @@ model:
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000
+  # Overrides of `task` for the training episodes alone, e.g. {k_max: 6, max_steps: 3500}
+  # (+ablation=paper_length). Every evaluation (periodic, `mosab eval`, a study's blocks)
+  # keeps `task` (and `eval.task`), so arms that train on different episodes are still
+  # judged on the same ones. Not the model's shape: num_categories and history stay in `task`.
+  task: {}
   num_envs: ${world.num_envs}
   rollout_steps: 2048    # per env and update
   minibatch: 64

@@ -5,6 +5,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 from hydra import compose, initialize_config_module
@@ -134,10 +135,9 @@ def test_every_ablation_composes_and_trains(tmp_path):
     # `pretrained` starts from model.init=pretrained/cpu.pt (relative to the cwd): a smoke-sized one here
     (tmp_path / "pretrained").mkdir()
     write_init(tmp_path / "pretrained" / "cpu.pt", trainer(tmp_path / "init").model, {"made_by": "this test"})
-    # one evaluation block and the smoke preset's episode length for every arm (paper_length sets 3,500)
+    # one evaluation block per arm, of the smoke preset's episodes (paper_length's 3,500 steps are train.task's)
     res = run_mosab("-m", "+ablation=glob(*)", "preset=smoke", "train.total_steps=128", "train.eval_every=0",
-                    "task.max_steps=200", "eval.splits.seen=null", f"hydra.sweep.dir={tmp_path}/sweep", cwd=tmp_path,
-                    timeout=900)
+                    "eval.splits.seen=null", f"hydra.sweep.dir={tmp_path}/sweep", cwd=tmp_path, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     runs = sorted((tmp_path / "sweep").glob("*/run.json"))
     arms = {json.loads(p.read_text())["arm"] for p in runs}
@@ -148,6 +148,8 @@ def test_every_ablation_composes_and_trains(tmp_path):
         assert (p.parent / "train_summary.json").is_file() == learned, p
         blocks = {b.name for b in (p.parent / "eval").iterdir()}
         assert blocks == {"unseen"} and (p.parent / "eval" / "unseen" / "episodes.csv").is_file(), p
+        steps = pd.read_csv(p.parent / "eval" / "unseen" / "episodes.csv")["steps"]
+        assert steps.max() <= 200, p  # every arm is judged on the same episodes
 
 
 def test_paper_curriculum_schedule():
@@ -435,6 +437,21 @@ def test_the_periodic_evaluation_runs_on_the_evaluations_batch_not_the_trainings
     result = tr.periodic_eval()
     assert tr.task.num_envs == 4 and tr._eval_task.num_envs == 2 and result["eval_episodes"] == 2
     assert result["time_eval_s"] > 0  # metrics.csv shows what the periodic evaluation costs
+
+
+def test_train_task_sets_the_training_episodes_and_every_evaluation_keeps_the_protocols(tmp_path):
+    from mosab.study import eval_config
+
+    tr = trainer(tmp_path, "+train.task={k_min:2,k_max:5,max_steps:77}", "train.eval_scenes=1",
+                 "train.eval_episodes_per_scene=1")
+    assert (tr.task.task_cfg.k_min, tr.task.task_cfg.k_max, tr.task.task_cfg.max_steps) == (2, 5, 77)
+    tr.periodic_eval()
+    assert (tr._eval_task.task_cfg.k_max, tr._eval_task.task_cfg.max_steps) == (6, 200)  # the smoke preset's
+    assert eval_config(tr.cfg, tmp_path, "test").task.max_steps == 200  # a study's blocks: task, not train.task
+    assert trainer(tmp_path / "plain").task.task_cfg.max_steps == 200  # no train.task: the training episodes are task's
+    for key in ("history", "num_categories", "k_maxx"):  # the model's shape, and a typo, are refused by name
+        with pytest.raises(ConfigError, match=f"train.task cannot set {key}"):
+            trainer(tmp_path / "bad", f"+train.task={{{key}:3}}")
 
 
 def test_finished_episodes_release_a_sample_once_a_done_closes_its_episode():

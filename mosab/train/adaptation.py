@@ -45,7 +45,7 @@ def first_episodes(run_cfg, st: dict, live: bool, keep_optimizer: bool) -> dict:
         tr._td = None  # the first rollout resets every env
         n = tr.task.num_envs
         success, pred = np.full(n, np.nan), np.zeros(n, bool)
-        limit = math.ceil(int(run_cfg.task.max_steps) / int(run_cfg.train.rollout_steps)) + 1
+        limit = math.ceil(tr.task.task_cfg.max_steps / int(run_cfg.train.rollout_steps)) + 1  # the training episodes
         updates = 0
         for _ in range(limit):
             tr.modules.eval()

@@ -44,6 +44,32 @@ def run(cfg, run_dir: Path):
     return Trainer(cfg, Path(run_dir)).train()
 
 
+#: task keys that shape the model: the training episodes cannot differ from the evaluations' in these
+MODEL_TASK_KEYS = ("num_categories", "history")
+
+
+def training_task(cfg):
+    """``cfg`` with ``train.task`` merged over ``task``: the config of the training episodes
+    (``cfg`` itself keeps ``task``, the episodes every evaluation uses)."""
+    from omegaconf import DictConfig, OmegaConf, open_dict
+
+    over = cfg.train.get("task")
+    if over is not None and not isinstance(over, DictConfig):
+        raise ConfigError(f"train.task must map task keys to values, e.g. {{k_max: 6}}, got {over!r}")
+    over = {} if over is None else OmegaConf.to_container(over, resolve=True)
+    known = set(cfg.task.keys()) - set(MODEL_TASK_KEYS)
+    bad = sorted(set(over) - known)
+    if bad:
+        raise ConfigError(f"train.task cannot set {', '.join(bad)}: it overrides the training episodes' "
+                          f"{', '.join(sorted(known))}; set the model's {', '.join(MODEL_TASK_KEYS)} in task")
+    if not over:
+        return cfg
+    out = cfg.copy()
+    with open_dict(out):
+        out.task = OmegaConf.merge(cfg.task, over)
+    return out
+
+
 class Trainer:
     def __init__(self, cfg, run_dir: Path):
         self.cfg, self.run_dir, t = cfg, run_dir, cfg.train
@@ -53,7 +79,7 @@ class Trainer:
         self.curriculum = get("curriculum", cfg.curriculum.name)(
             seed=int(cfg.seed), **{k: v for k, v in cfg.curriculum.items() if k != "name"})
         self.grad_stop = get("grad_stop", cfg.grad_stop.name)
-        self.task = build_task(cfg)
+        self.task = build_task(training_task(cfg))  # periodic evaluations keep cfg.task
         self.task.episode_mode = self.curriculum.draw
         self.env = MultiObjectSearchEnv(self.task, device=self.device)  # outputs land on the model's device
         tc = self.task.task_cfg
@@ -216,7 +242,7 @@ class Trainer:
         if self.head_replay is None:
             raise ConfigError("train.head_labels=finished trains the head from its replay: set train.head_replay > 0 "
                               "(e.g. +ablation=head_finished)")
-        return FinishedEpisodes(math.ceil(int(self.cfg.task.max_steps) / int(self.cfg.train.rollout_steps)) + 1)
+        return FinishedEpisodes(math.ceil(self.task.task_cfg.max_steps / int(self.cfg.train.rollout_steps)) + 1)
 
     def _replay_head_loss(self) -> torch.Tensor:
         """The head's loss on a minibatch drawn from the head replay."""
