@@ -83,6 +83,10 @@ model:
   map_proj: 32           # width of the map projection in late fusion
   critic_map_grad: true  # false: the critic reads the map features detached (the value loss leaves the encoder alone)
   init: null             # a file of `mosab bench predictor bench.predictor.save=<file>`: pre-trained encoder + head
+  # true: in prediction episodes, once a wanted target is on the map, the direction input is
+  # its bearing (the closest such target; mosab/task/core.py::mapped_bearing), the head's
+  # prediction before that (+ablation=mapped_direction). The head still learns the label.
+  mapped_direction: false
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000

@@ -123,6 +123,8 @@ def test_spinning_in_place_is_stuck_and_the_collision_limit_is_its_own_outcome()
     assert (ahead.outcome == "collision_limit").sum() >= 3
     assert ((ahead.outcome == "collision_limit") == (ahead.end == "collisions")).all()
     assert (ahead.loc[ahead.outcome == "collision_limit", "collisions"] == 1).all()
+    for df in (spin, pressed, ahead):  # a found target was seen first; a spinning robot scans the room around it
+        assert ((df.seen_unfound == df.targets_seen - df.num_found) & (df.targets_seen <= df.k)).all()
 
 
 def test_idle_slots_are_ignored_and_the_curriculum_is_restored():
@@ -141,6 +143,7 @@ def test_action_scale_slows_the_agent_down():
     full = run_episodes(OracleAgent(task), task, episodes)
     slow = run_episodes(OracleAgent(task), task, episodes, action_scale=0.55)
     assert (slow["success"] == 1).all() and (slow["steps"] > 1.3 * full["steps"]).all()
+    assert (full.targets_seen == full.k).all() and (full.seen_unfound == 0).all()  # every target seen, then found
 
 
 def test_mosab_eval_writes_episodes_summary_figures_and_ends_with_the_json(tmp_path):

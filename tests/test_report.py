@@ -240,6 +240,15 @@ def test_how_the_robots_drive_is_path_over_time_per_episode_then_the_mean_over_s
     assert md.count("| Ours | 0.81 | 13.5 | 4.0 | 2 |") == 2
     table = pd.read_csv(tmp_path / "out" / "driving.csv")
     assert set(table.arm) == {"ours"} and set(table.metric) == {"speed_mps", "path_m", "collisions_per_100"}
+    for run, seen in (("a", [1, 0, 1, 0]), ("b", [1, 1, 1, 1])):  # the search's coverage, once episodes record it
+        for block in ("seen", "unseen"):
+            f = tmp_path / "runs" / run / "eval" / block / "episodes.csv"
+            df = pd.read_csv(f)
+            df["k"], df["targets_seen"] = [1, 3, 1, 3], seen
+            df.to_csv(f, index=False)
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    assert md.count("Collision steps per 100 steps | Targets ever on the map (%) | seeds |") == 2
+    assert md.count("| Ours | 0.81 | 13.5 | 4.0 | 37.5 | 2 |") == 2  # 2 of 8 targets, then 4 of 8
 
 
 def test_a_report_of_old_folders_without_outcomes_still_builds(tmp_path):

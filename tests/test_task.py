@@ -318,3 +318,23 @@ def test_soft_ground_truth_direction_peaks_at_the_label():
     assert (one_hot.max(1) == 1.0).all() and (one_hot.sum(1) == 1.0).all()
     with pytest.raises(ConfigError, match="gt_kappa"):
         TaskConfig(gt_kappa=0.0)
+
+
+@pytest.mark.parametrize("heading, expected_bin", [(0.0, 1), (0.3, 0), (0.8, 11)])
+def test_mapped_direction_feeds_the_bearing_of_a_mapped_target_in_prediction_episodes(heading, expected_bin):
+    # target 0 at 26.6 deg left of +x, 2.2 m away, in the camera's view; target 1 behind the
+    # robot (never scanned from here): after one step standing still only the first is on the map
+    t = task_in(room(), Episode(0, (1.0, 2.0, heading), (2, 3), ((3.0, 3.0), (0.3, 1.0))), k_min=2, k_max=2)
+    drive(t, [0.0, 0.0], 1)
+    assert t.map.seen[0, :2].tolist() == [True, False]
+    one_hot = np.eye(12, dtype=np.float32)[expected_bin]
+    assert np.array_equal(t.mapped_bearing()[0], one_hot)
+    s, pred = state_mod.slots()["direction"], np.full((1, 12), 1 / 12, np.float32)
+    t.pred_episode[0], t.history.last_pred[:] = True, pred
+    assert np.allclose(t.state()[0][s], pred)  # off (the default): the prediction
+    t.mapped_direction = True
+    assert np.array_equal(t.state()[0][s], one_hot)  # on: the mapped target's bearing
+    t.pred_episode[0] = False
+    assert t.state()[0][s].argmax() == t.labels["waypoint_bin"][0]  # ground-truth episodes keep the label
+    t.pred_episode[0], t.wanted[0, 0] = True, False  # once the mapped one is found, only the unmapped one is left
+    assert not t.mapped_bearing().any() and np.allclose(t.state()[0][s], pred)

@@ -454,6 +454,20 @@ def test_train_task_sets_the_training_episodes_and_every_evaluation_keeps_the_pr
             trainer(tmp_path / "bad", f"+train.task={{{key}:3}}")
 
 
+def test_mapped_direction_reaches_training_the_periodic_evaluation_and_the_checkpoints_agent(tmp_path):
+    from mosab.agents.learned import load_agent
+
+    tr = trainer(tmp_path, "model.mapped_direction=true", "train.eval_scenes=1", "train.eval_episodes_per_scene=1")
+    tr.periodic_eval()
+    assert tr.task.mapped_direction and tr._eval_task.mapped_direction
+    ev = config("checkpoint=" + str(checkpoint.save(tr, {})))
+    agent = load_agent(ev, tr._eval_task)
+    tr._eval_task.mapped_direction = False
+    agent.reset(tr._eval_task, np.arange(tr._eval_task.num_envs))
+    assert agent.mapped_direction and tr._eval_task.mapped_direction  # the checkpoint brings its own
+    assert not trainer(tmp_path / "off").task.mapped_direction  # the default: the prediction alone
+
+
 def test_finished_episodes_release_a_sample_once_a_done_closes_its_episode():
     from tensordict import TensorDict
 

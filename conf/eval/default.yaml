@@ -10,6 +10,7 @@ pick: latest
 stochastic: false        # learned agents: sample actions instead of the mean
 bf16: auto               # learned agents: auto = the checkpoint's train.bf16 where the hardware computes bf16, float32 elsewhere | true | false
 ground_truth_direction: false  # learned agents: a diagnostic, not the protocol: show the policy the true direction (a perfect predictor)
+mapped_direction: false  # learned agents: a diagnostic for a checkpoint trained without model.mapped_direction: its direction input as if trained with it
 # Deployment knobs of the paper's real-robot test (action_scale 0.55, inflate_m
 # 0.05, temperature 0.1).  Simulation evaluation keeps them neutral:
 action_scale: 1.0        # every agent's actions are multiplied by this

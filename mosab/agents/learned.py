@@ -48,16 +48,19 @@ class LearnedAgent:
     needs_observation = True
 
     def __init__(self, model: SearchModel, deterministic: bool = True, temperature: float = 1.0,
-                 bf16: bool = False, inflate_m: float = 0.0, ground_truth_direction: bool = False):
+                 bf16: bool = False, inflate_m: float = 0.0, ground_truth_direction: bool = False,
+                 mapped_direction: bool = False):
         self.model, self.deterministic = model, deterministic
         self.temperature, self.bf16 = temperature, bf16  # eval.action_scale is applied by run_episodes
         self.inflate_m = inflate_m
         self.ground_truth_direction = ground_truth_direction
+        self.mapped_direction = mapped_direction
 
     def reset(self, task, env_ids: np.ndarray) -> None:
         # prediction-only, as the paper evaluates; the ground truth only as a diagnostic
         # (eval.ground_truth_direction: the policy with a perfect predictor)
         task.pred_episode[env_ids] = not self.ground_truth_direction
+        task.mapped_direction = self.mapped_direction
 
     @torch.no_grad()
     def act(self, task, obs: dict) -> tuple[np.ndarray, np.ndarray | None]:
@@ -131,4 +134,6 @@ def load_agent(cfg, task) -> LearnedAgent:
     return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
                         temperature=float(ev.get("temperature", 1.0)) * float(ck_cfg.model.head.temperature),
                         bf16=eval_bf16(ev.get("bf16", "auto"), ck_cfg.train.bf16, device), inflate_m=float(ev.get("inflate_m", 0.0)),
-                        ground_truth_direction=bool(ev.get("ground_truth_direction", False)))
+                        ground_truth_direction=bool(ev.get("ground_truth_direction", False)),
+                        mapped_direction=bool(ck_cfg.model.get("mapped_direction", False))
+                        or bool(ev.get("mapped_direction", False)))

@@ -144,6 +144,10 @@ class _Run:
                           "steps": int(task.steps[e]), "collisions": int(w.collision_count[e]),
                           "path_length": float(w.path_length[e]), "path_last_find": float(self.path_last_find[e]),
                           "end": end, "outcome": outcome, "window_disp_m": round(disp, 4), **self.window_behaviour(e),
+                          # targets the map ever showed, and those of them still wanted: a failure with
+                          # none left on the map is a search that did not reach them, else a failure to get there
+                          "targets_seen": int(task.map.seen[e, : ep.k].sum()),
+                          "seen_unfound": int((task.wanted[e, : ep.k] & task.map.seen[e, : ep.k]).sum()),
                           "time_s": time.perf_counter() - self.t0[e]})
         if i in self.figure_set:
             title = f"{scene} ep {i}: {m['num_found']}/{ep.k} found, SPL {m['spl']:.2f}, {int(task.steps[e])} steps"

@@ -201,14 +201,16 @@ def outcome_table(arms: dict[str, list[RunRecord]], blocks: list[str]) -> pd.Dat
 
 #: how the robots drive (episodes.csv columns): metric -> column title
 DRIVING_TITLES = {"speed_mps": "Mean speed (m/s)", "path_m": "Path per episode (m)",
-                  "collisions_per_100": "Collision steps per 100 steps"}
+                  "collisions_per_100": "Collision steps per 100 steps",
+                  "targets_seen_pct": "Targets ever on the map (%)"}
 
 
 def driving_table(arms: dict[str, list[RunRecord]], blocks: list[str]) -> pd.DataFrame:
     """Long table: arm, block, metric, mean (each seed's mean over its episodes, averaged
     over seeds), seeds.  Speed is the path driven over the episode's time (its steps at
     the run's ``world.robot.control_hz``), so a robot that covers less ground than another
-    shows it even where both time out."""
+    shows it even where both time out. Targets ever on the map: the share of the block's
+    targets its search uncovered (found or not; folders from before ``targets_seen`` have none)."""
     rows = []
     for block in blocks:
         for arm, runs in arms.items():
@@ -219,12 +221,17 @@ def driving_table(arms: dict[str, list[RunRecord]], blocks: list[str]) -> pd.Dat
                     continue
                 hz = float(((r.config.get("world") or {}).get("robot") or {}).get("control_hz", 10.0))
                 steps = df["steps"].clip(lower=1)
-                per_seed.append({"speed_mps": float((df["path_length"] * hz / steps).mean()),
-                                 "path_m": float(df["path_length"].mean()),
-                                 "collisions_per_100": float((100 * df["collisions"] / steps).mean())})
-            for metric in DRIVING_TITLES if per_seed else ():
-                rows.append({"arm": arm, "block": block, "metric": metric,
-                             "mean": float(np.mean([v[metric] for v in per_seed])), "seeds": len(per_seed)})
+                row = {"speed_mps": float((df["path_length"] * hz / steps).mean()),
+                       "path_m": float(df["path_length"].mean()),
+                       "collisions_per_100": float((100 * df["collisions"] / steps).mean())}
+                if "targets_seen" in df:
+                    row["targets_seen_pct"] = float(100 * df["targets_seen"].sum() / df["k"].sum())
+                per_seed.append(row)
+            for metric in DRIVING_TITLES:
+                values = [v[metric] for v in per_seed if metric in v]
+                if values:
+                    rows.append({"arm": arm, "block": block, "metric": metric, "mean": float(np.mean(values)),
+                                 "seeds": len(values)})
     return pd.DataFrame(rows, columns=["arm", "block", "metric", "mean", "seeds"])
 
 
@@ -232,13 +239,15 @@ def markdown_driving(driving: pd.DataFrame, block: str, labels: dict[str, str]) 
     sub = driving[driving.block == block]
     if sub.empty:
         return ""
-    lines = ["| Method | " + " | ".join(DRIVING_TITLES.values()) + " | seeds |",
-             "|---|" + "---:|" * (len(DRIVING_TITLES) + 1)]
+    metrics = [m for m in DRIVING_TITLES if (sub.metric == m).any()]
+    lines = ["| Method | " + " | ".join(DRIVING_TITLES[m] for m in metrics) + " | seeds |",
+             "|---|" + "---:|" * (len(metrics) + 1)]
     for arm in labels:
         rows = sub[sub.arm == arm].set_index("metric")
         if rows.empty:
             continue
-        cells = [f"{rows.loc[m, 'mean']:.{2 if m == 'speed_mps' else 1}f}" for m in DRIVING_TITLES]
+        cells = [f"{rows.loc[m, 'mean']:.{2 if m == 'speed_mps' else 1}f}" if m in rows.index else "–"
+                 for m in metrics]
         lines.append(f"| {labels[arm]} | " + " | ".join([*cells, str(int(rows['seeds'].max()))]) + " |")
     return "\n".join(lines)
 

@@ -73,6 +73,9 @@ class SearchTask:
         #: per env, geodesic legs of its episode: d0 [k] start -> target, D [k, k] target -> target
         self.legs: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
         self.pred_episode = np.zeros(n, bool)  # True: the direction input is the agent's own prediction
+        #: True: in prediction episodes the direction input is the bearing of the closest wanted
+        #: target already on the map where there is one (model.mapped_direction), the prediction elsewhere
+        self.mapped_direction = False
         #: called at every reset with the number of new episodes -> their kinds (the curriculum)
         self.episode_mode: Callable[[int], np.ndarray] | None = None
         self.prev_action = np.zeros((n, 2), np.float32)
@@ -246,9 +249,7 @@ class SearchTask:
         self.labels["waypoint_bin"][:] = np.where(has, bins, 0)
         self.labels["waypoint_angle"][:] = np.where(has, angle, 0.0)
         self.labels["goal_angle"][:] = np.where(has, np.pi - np.mod(np.pi - bearing, 2 * np.pi), 0.0)
-        width = 2 * np.pi / self.num_bins
-        goal_bin = np.floor(np.mod(self.labels["goal_angle"] + width / 2, 2 * np.pi) / width).astype(np.int64)
-        self.labels["goal_bin"][:] = np.minimum(goal_bin, self.num_bins - 1)
+        self.labels["goal_bin"][:] = angle_bin(self.labels["goal_angle"], self.num_bins)
         self.labels["goal_dist"][:] = np.where(has, d[rows, closest], 0.0)
         # is the closest target already on the map?  Only then is its direction inferable
         # from the observation; before, the label is an exploration guess (diagnostics)
@@ -260,7 +261,11 @@ class SearchTask:
         s, h, b = self.slots, self.history, self.num_bins
         out = np.zeros((self.num_envs, s["goal"].stop), np.float32)
         gt = self.gt_direction()
-        out[:, s["direction"]] = np.where(self.pred_episode[:, None], h.last_pred, gt)
+        direction = np.where(self.pred_episode[:, None], h.last_pred, gt)
+        if self.mapped_direction:
+            mapped = self.mapped_bearing()
+            direction = np.where((self.pred_episode & mapped.any(1))[:, None], mapped, direction)
+        out[:, s["direction"]] = direction
         out[:, s["pred_history"]] = h.preds.reshape(self.num_envs, -1)
         out[:, s["pose_var"]] = h.pose_var()
         out[:, s["pred_circvar"]] = h.pred_circvar()[:, None]
@@ -283,6 +288,22 @@ class SearchTask:
         logits = kappa * np.cos(centres[None] - angle[:, None])
         p = np.exp(logits - logits.max(1, keepdims=True))
         return (p / p.sum(1, keepdims=True)).astype(np.float32)
+
+    def mapped_bearing(self) -> np.ndarray:
+        """float32 [N, B]: one-hot on the bearing bin of the closest (straight-line) still-wanted
+        target whose disc is already on the map; all zeros where there is none. The map draws
+        each seen target's disc around its position, so this is what a perfect detector of
+        target colours reads off the agent's own map: no ground truth the robot has not seen."""
+        w = self.world
+        vec = w.goal_xy - w.pose[:, None, :2]
+        d = np.where(self.wanted & self.map.seen, np.hypot(vec[..., 0], vec[..., 1]), np.inf)
+        rows, closest = np.arange(self.num_envs), np.argmin(d, axis=1)
+        v = vec[rows, closest]
+        bins = angle_bin(np.arctan2(v[:, 1], v[:, 0]) - w.pose[:, 2], self.num_bins)
+        out = np.zeros((self.num_envs, self.num_bins), np.float32)
+        has = np.isfinite(d[rows, closest])
+        out[rows[has], bins[has]] = 1.0
+        return out
 
     def goal_vector(self) -> np.ndarray:
         """float32 [N, C]: 1 for each still-wanted category."""
@@ -316,6 +337,14 @@ def _episode_dict(ep: Episode) -> dict:
     """An episode spec as plain tuples (checkpoints load with ``weights_only=True``)."""
     return {"scene_index": int(ep.scene_index), "start": tuple(ep.start), "categories": tuple(ep.categories),
             "targets": tuple(tuple(t) for t in ep.targets), "distractors": tuple(tuple(d) for d in ep.distractors)}
+
+
+def angle_bin(angle: np.ndarray, num_bins: int) -> np.ndarray:
+    """int64: the direction bin of an egocentric angle (rad, 0 = ahead, counter-clockwise), bin 0
+    centred straight ahead."""
+    width = 2 * np.pi / num_bins
+    return np.minimum(np.floor(np.mod(np.asarray(angle) + width / 2, 2 * np.pi) / width).astype(np.int64),
+                      num_bins - 1)
 
 
 def build_task(cfg, num_envs: int | None = None, seed: int | None = None) -> SearchTask:

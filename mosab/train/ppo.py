@@ -81,6 +81,7 @@ class Trainer:
         self.grad_stop = get("grad_stop", cfg.grad_stop.name)
         self.task = build_task(training_task(cfg))  # periodic evaluations keep cfg.task
         self.task.episode_mode = self.curriculum.draw
+        self.task.mapped_direction = bool(cfg.model.get("mapped_direction", False))
         self.env = MultiObjectSearchEnv(self.task, device=self.device)  # outputs land on the model's device
         tc = self.task.task_cfg
         self.model: SearchModel = build_model(cfg, self.task.observe(), self.task.num_bins, tc.history,
