@@ -159,6 +159,10 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
         "action_parametrisation": str(cfg.model.action.name),
         "state": {"dim": sl["goal"].stop, "slots": {k: [v.start, v.stop] for k, v in sl.items()},
                   "content": SLOT_CONTENT},
+        # model.mapped_direction: the robot side composes the direction slot itself
+        "mapped_direction": bool(cfg.model.get("mapped_direction", False)),
+        "mapped_direction_note": "if true, the direction slot holds a one-hot on the bearing bin of the closest "
+                                 "still-wanted target already on the map, and the previous prediction before one is",
     }
 
 

@@ -124,6 +124,7 @@ def test_the_metadata_holds_the_knobs_crops_and_state_layout(smoke_run, exported
     assert meta["state"]["slots"] == {k: [v.start, v.stop] for k, v in sl.items()}
     assert meta["state"]["dim"] == sl["goal"].stop == summary["state_dim"]
     assert meta["num_bins"] == 12 and meta["has_head"] is True and meta["mosab_version"]
+    assert meta["mapped_direction"] is False  # the default: the direction slot is the previous prediction
     assert meta["checkpoint"] == str((smoke_run / "checkpoints" / "latest.pt").resolve())
 
 
