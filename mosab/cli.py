@@ -19,7 +19,7 @@ COMMANDS = {
     "show": ("mosab.show:run", "draw pictures: `mosab show scene` (one scene), `mosab show world` (the world tour)"),
     "export": ("mosab.export:run", "write a standalone inference file for a robot: `mosab export checkpoint=<run>`"),
     "report": ("mosab.report.build:run", "write reports/<name>/report.md from run folders: `mosab report <folder> ... [name=x]`"),
-    "resume": (None, "continue a training run from its last checkpoint: `mosab resume <run_dir>`"),
+    "resume": (None, "continue a training run from its last checkpoint: `mosab resume <run_dir> [train.total_steps=N]`"),
     "list": (None, "list the registered components of every kind"),
 }
 #: commands whose first bare word is a target, e.g. `mosab bench world`
@@ -218,24 +218,37 @@ def _fail(message: str, code: int = 2, kind: str = "error") -> int:
     sys.exit(code)
 
 
+#: what `mosab resume <run_dir> key=value ...` may change: the budget, and nothing that changes
+#: how the steps already taken would have gone (an extended run equals one trained to the new budget)
+RESUME_KEYS = ("train.total_steps", "train.progress", "eval.after_train")
+
+
 def resume(args: list[str]) -> int:
-    """Rebuild a training run from its recorded config and continue it in place."""
+    """Rebuild a training run from its recorded config and continue it in place; ``key=value``
+    arguments (:data:`RESUME_KEYS`) are written into the recorded config first."""
     from omegaconf import OmegaConf
 
     from mosab import io, runinfo
     from mosab.errors import MosabError, Stopped
     from mosab.run_folder import FAILED_FILE
 
-    if len(args) != 1:
-        return _fail("usage: mosab resume <run_dir>")
-    run_dir = Path(args[0])
+    if not args:
+        return _fail("usage: mosab resume <run_dir> [train.total_steps=N]")
+    run_dir, overrides = Path(args[0]), args[1:]
+    bad = [o for o in overrides if o.partition("=")[0] not in RESUME_KEYS or "=" not in o]
+    if bad:
+        return _fail(f"mosab resume can change only {', '.join(k + '=...' for k in RESUME_KEYS)}; "
+                     f"got {', '.join(bad)} (start a new run folder to change anything else)")
     cfg_file = run_dir / ".hydra" / "config.yaml"
     if not cfg_file.is_file():
         return _fail(f"{str(run_dir)!r} is not a run folder (no .hydra/config.yaml)")
     cfg = OmegaConf.load(cfg_file)
     if cfg.get("command") != "train":
         return _fail(f"{str(run_dir)!r} is a `{cfg.get('command')}` run; only training runs resume")
-    info = runinfo.run_info(int(cfg.seed), {"command": "resume", "run_dir": str(run_dir)})
+    if overrides:  # the recorded config is the run's: later resumes and reports see the new budget
+        cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist(overrides))
+        io.atomic_write(cfg_file, lambda p: OmegaConf.save(cfg, p))
+    info = runinfo.run_info(int(cfg.seed), {"command": "resume", "run_dir": str(run_dir), "overrides": overrides})
     io.write_json(run_dir / f"resume-{info['start_time'].replace(':', '')}.json", info)
     from mosab.study import run_arm
 

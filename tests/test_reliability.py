@@ -107,6 +107,21 @@ def test_sigterm_saves_a_checkpoint_exits_143_and_resumes_exactly(reference, tmp
     same_logs(reference, run_dir)
 
 
+def test_resume_with_a_bigger_budget_extends_a_finished_run_to_the_uninterrupted_one(reference, tmp_path):
+    run_dir = tmp_path / "run"
+    half = [a if a != "train.total_steps=1024" else "train.total_steps=512" for a in SMOKE]
+    assert run_mosab(*half, f"hydra.run.dir={run_dir}", cwd=tmp_path).returncode == 0
+    assert rows_written(run_dir) == 4
+    res = run_mosab("resume", str(run_dir), "train.total_steps=1024", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    same_logs(reference, run_dir)  # 4 updates, then 4 more: the 8 of the run trained to 1024 at once
+    assert "total_steps: 1024" in (run_dir / ".hydra" / "config.yaml").read_text()  # later resumes and reports see it
+    for bad in ("train.lr=1e-3", "train.total_steps"):  # anything else, or no value: one line, nothing written
+        res = run_mosab("resume", str(run_dir), bad, cwd=tmp_path)
+        assert res.returncode == 2 and "mosab resume can change only train.total_steps=..." in res.stderr
+    assert rows_written(run_dir) == 8
+
+
 def _trainer(run_dir: Path, *overrides: str, preset: str = "smoke") -> Trainer:
     with initialize_config_module("mosab.conf", version_base="1.3"):
         cfg = compose("config", overrides=["command=train", f"preset={preset}", "train.threads=1", *overrides])
