@@ -23,6 +23,10 @@ task:
 model:
   action:
     log_std_init: -1.0
+    # The policy starts driving at 0.8 of full speed, not half (+ablation=fast_start): at 0.6M,
+    # 2 seeds, unseen +20.0 pp [+7.5, +33.3] and the paper's protocol +22.9 pp [+10.0, +35.8]
+    # against linear_init 0 (reports/fast-start-0.6M). Gaussian and tanh actions; discrete ignores it.
+    linear_init: 0.6
 train:
   rollout_steps: 64      # x 64 envs = 4096 samples per update
   minibatch: 512
