@@ -8,6 +8,9 @@
 # paper-protocol episodes against 23.3 / 23.3% for `ours` (+13.3 pp, 95% interval
 # [+1.7, +25.0]) and in 26.7 / 28.3% of the 1,000-step ones (+6.7 pp [-3.3, +16.7]).
 # (Those runs set `task` itself, so their periodic evaluations were paper-length too.)
+# With today's fast start (session 15, 0.6M, seeds 0 / 1, reports/fast-start-2M) it gives
+# nothing: the paper's protocol 30.0 / 30.0% against 40.0 / 30.0% (-5.0 pp [-15.8, +5.4]),
+# unseen -3.3 pp [-15.0, +6.7]; fewer collision-limit endings, more timeouts.
 arm: paper_length
 train:
   task:

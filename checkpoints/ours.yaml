@@ -30,11 +30,13 @@ model:
     name: diffdrive_gaussian
     log_std_init: -1.0
     reverse: false
+    linear_init: 0.6
   fusion: late
   hidden: 64
   map_proj: 32
   critic_map_grad: true
   init: null
+  mapped_direction: false
 curriculum:
   name: paper
   start: 0.16
@@ -50,10 +52,12 @@ eval:
   episodes_per_scene: 75
   k: null
   seed: 1000
-  num_envs: null
+  num_envs: 16
   pick: latest
   stochastic: false
+  bf16: auto
   ground_truth_direction: false
+  mapped_direction: false
   action_scale: 1.0
   inflate_m: 0.0
   temperature: 1.0
@@ -62,12 +66,12 @@ eval:
   num_scenes: null
   stuck_window_s: 10.0
   stuck_m: 0.3
-  after_train: false
+  after_train: true
   splits:
     seen: train
     unseen: test
   task: {}
-arm: envs64_2m
+arm: ours
 seed: 1
 device: cpu
 command: train
@@ -129,6 +133,7 @@ obs:
   palette: {}
 train:
   total_steps: 1998848
+  task: {}
   num_envs: 64
   rollout_steps: 64
   minibatch: 512
@@ -144,7 +149,8 @@ train:
   reward_scale: 1.0
   head_mirror: false
   head_replay: 0
-  bf16: true
+  head_labels: rollout
+  bf16: auto
   channels_last: true
   fused_adam: true
   threads: 1
@@ -153,7 +159,7 @@ train:
   eval_scenes: 8
   checkpoint_every: 10
   keep_checkpoints: 3
-  progress: false
+  progress: auto
 bench:
   steps: 2000
   repeats: 3
@@ -165,6 +171,9 @@ bench:
   updates: 3
   side_by_side: true
   sb3_vec: auto
+  adaptation:
+    lr: null
+    head_weight: null
   predictor:
     behaviour: sgolam
     action_noise: 0.0
@@ -191,6 +200,7 @@ report:
   paired_resamples: 2000
   seed: 0
   trajectories: 4
+  records: false
 export:
   format: torch_export
   out: null

@@ -25,7 +25,8 @@ model:
     log_std_init: -1.0
     # The policy starts driving at 0.8 of full speed, not half (+ablation=fast_start): at 0.6M,
     # 2 seeds, unseen +20.0 pp [+7.5, +33.3] and the paper's protocol +22.9 pp [+10.0, +35.8]
-    # against linear_init 0 (reports/fast-start-0.6M). Gaussian and tanh actions; discrete ignores it.
+    # against linear_init 0 (reports/fast-start-0.6M); at 2M unseen 51.7 / 50.0%, the paper's
+    # protocol 62.5 / 75.8% (reports/fast-start-2M). Gaussian and tanh actions; discrete ignores it.
     linear_init: 0.6
 train:
   rollout_steps: 64      # x 64 envs = 4096 samples per update
