@@ -87,6 +87,10 @@ model:
   # its bearing (the closest such target; mosab/task/core.py::mapped_bearing), the head's
   # prediction before that (+ablation=mapped_direction). The head still learns the label.
   mapped_direction: false
+  # > 0: in prediction episodes the direction input is the predictions filtered in the world frame
+  # (an exponential filter with this time constant in seconds, turned into the current heading:
+  # mosab/task/core.py::predicted_direction), not the last prediction alone (+ablation=direction_filter)
+  direction_filter_s: 0.0
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000

@@ -11,7 +11,7 @@ from mosab.sim.sources import ProceduralSource
 from mosab.sim.world import WorldConfig
 from mosab.task import state as state_mod
 from mosab.task.config import TaskConfig
-from mosab.task.core import ObsConfig, SearchTask
+from mosab.task.core import ObsConfig, SearchTask, rotate_bins
 from mosab.task.episodes import Episode, episode_set, sample_episode
 
 CELL = 0.033
@@ -338,3 +338,51 @@ def test_mapped_direction_feeds_the_bearing_of_a_mapped_target_in_prediction_epi
     assert t.state()[0][s].argmax() == t.labels["waypoint_bin"][0]  # ground-truth episodes keep the label
     t.pred_episode[0], t.wanted[0, 0] = True, False  # once the mapped one is found, only the unmapped one is left
     assert not t.mapped_bearing().any() and np.allclose(t.state()[0][s], pred)
+
+
+def test_rotate_bins_turns_a_distribution_counter_clockwise_and_keeps_its_mass():
+    rng = np.random.default_rng(0)
+    p = rng.dirichlet(np.ones(12), size=4).astype(np.float32)
+    whole = rotate_bins(p, np.full(4, 2 * 2 * np.pi / 12))  # two bins exactly: a shift
+    np.testing.assert_allclose(whole, np.roll(p, 2, axis=1), atol=1e-6)
+    np.testing.assert_allclose(rotate_bins(p, np.full(4, -2 * np.pi)), p, atol=1e-6)  # a full turn
+    half = rotate_bins(np.eye(12, dtype=np.float32)[[0]], np.array([np.pi / 12]))  # half a bin left
+    np.testing.assert_allclose(half[0, [0, 1]], [0.5, 0.5], atol=1e-6)
+    angles = rng.uniform(-7, 7, size=4)
+    turned = rotate_bins(p, angles)
+    np.testing.assert_allclose(turned.sum(1), 1.0, atol=1e-5)
+    centres = np.arange(12) * 2 * np.pi / 12  # the mean direction turns by the angle
+    mean = lambda q: np.angle((q * np.exp(1j * centres)).sum(1))
+    np.testing.assert_allclose(np.angle(np.exp(1j * (mean(turned) - mean(p) - angles))), 0.0, atol=0.08)
+
+
+@pytest.mark.parametrize("seconds", [0.0, 1.0])
+def test_direction_filter_holds_a_world_fixed_guess_and_flattens_one_that_turns_with_the_robot(seconds):
+    # the robot turns on the spot; guess A always names world angle 0 (so its bin moves as the
+    # robot turns), guess B always says "straight ahead" (it turns with the robot)
+    def run(guess):
+        t = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
+        t.direction_filter_s, t.pred_episode[0] = seconds, True
+        for _ in range(40):
+            yaw = t.world.pose[0, 2]
+            b = 0 if guess == "ahead" else int(np.round(-yaw / (2 * np.pi / 12))) % 12
+            t.step(np.array([[0.0, 1.0]]), np.eye(12, dtype=np.float32)[[b]])
+        return t, t.state()[0][t.slots["direction"]]
+    fixed_task, fixed = run("world")
+    _, turning = run("ahead")
+    assert fixed_task.world.pose[0, 2] != 0.0  # it did turn
+    world_zero = int(np.round(-fixed_task.world.pose[0, 2] / (2 * np.pi / 12))) % 12
+    assert abs((int(fixed.argmax()) - world_zero + 6) % 12 - 6) <= 1  # still pointing at world angle 0
+    np.testing.assert_allclose([fixed.sum(), turning.sum()], 1.0, atol=1e-5)
+    if seconds == 0:  # off (the default): the last prediction as it is
+        assert turning.max() == 1.0 and turning.argmax() == 0 and fixed.max() == 1.0
+    else:
+        top2 = lambda q: np.sort(q)[-2:].sum()  # a guess rounded to whole bins spreads over two
+        assert top2(fixed) > 0.8 and top2(turning) < 0.7 * top2(fixed)  # the turning guess is flattened ...
+        assert int(turning.argmax()) in (9, 10, 11)  # ... and trails the left turn instead of leading it
+    t2 = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
+    t2.direction_filter_s = seconds
+    t2.load_state_dict(fixed_task.state_dict())  # the filter resumes exactly
+    np.testing.assert_array_equal(t2.direction_world, fixed_task.direction_world)
+    t2.reset(np.array([0]), [Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),))])
+    np.testing.assert_allclose(t2.direction_world, 1 / 12)  # a new episode starts uniform

@@ -468,6 +468,21 @@ def test_mapped_direction_reaches_training_the_periodic_evaluation_and_the_check
     assert not trainer(tmp_path / "off").task.mapped_direction  # the default: the prediction alone
 
 
+def test_direction_filter_reaches_training_the_periodic_evaluation_and_the_checkpoints_agent(tmp_path):
+    from mosab.agents.learned import load_agent
+
+    tr = trainer(tmp_path, "model.direction_filter_s=1.5", "train.eval_scenes=1", "train.eval_episodes_per_scene=1")
+    tr.periodic_eval()
+    assert tr.task.direction_filter_s == 1.5 == tr._eval_task.direction_filter_s
+    ev = config("checkpoint=" + str(checkpoint.save(tr, {})))
+    tr._eval_task.direction_filter_s = 0.0
+    load_agent(ev, tr._eval_task).reset(tr._eval_task, np.arange(tr._eval_task.num_envs))
+    assert tr._eval_task.direction_filter_s == 1.5  # the checkpoint brings its own
+    assert trainer(tmp_path / "off").task.direction_filter_s == 0.0  # the default: the last prediction
+    with pytest.raises(ConfigError, match="model.direction_filter_s must be >= 0"):
+        trainer(tmp_path / "bad", "model.direction_filter_s=-1")
+
+
 def test_finished_episodes_release_a_sample_once_a_done_closes_its_episode():
     from tensordict import TensorDict
 

@@ -76,6 +76,11 @@ class SearchTask:
         #: True: in prediction episodes the direction input is the bearing of the closest wanted
         #: target already on the map where there is one (model.mapped_direction), the prediction elsewhere
         self.mapped_direction = False
+        #: > 0: in prediction episodes the direction input is the predictions filtered in the world
+        #: frame with this time constant (seconds; model.direction_filter_s), the last one alone at 0
+        self.direction_filter_s = 0.0
+        #: the filtered prediction, bin j at world angle j * 360/B degrees (uniform at reset)
+        self.direction_world = np.full((n, self.num_bins), 1.0 / self.num_bins, np.float32)
         #: called at every reset with the number of new episodes -> their kinds (the curriculum)
         self.episode_mode: Callable[[int], np.ndarray] | None = None
         self.prev_action = np.zeros((n, 2), np.float32)
@@ -115,6 +120,7 @@ class SearchTask:
         self.num_found[env_ids] = 0
         self.prev_action[env_ids] = 0.0
         self.collided[env_ids] = False
+        self.direction_world[env_ids] = 1.0 / self.num_bins
         self.dist[env_ids] = w.goal_distances()[env_ids]
         self.best[env_ids] = self._closest_remaining()[env_ids]
         self._update_labels()
@@ -143,7 +149,7 @@ class SearchTask:
 
     # -- state (checkpoints) ------------------------------------------------------
     #: per-env arrays that change while stepping (the rest is derived on load)
-    _STATE = ("wanted", "steps", "num_found", "pred_episode", "prev_action", "collided", "best")
+    _STATE = ("wanted", "steps", "num_found", "pred_episode", "prev_action", "collided", "best", "direction_world")
 
     def state_dict(self) -> dict:
         """The exact state of every env as numpy arrays and plain values: world, map,
@@ -177,6 +183,8 @@ class SearchTask:
         for k in self._STATE:
             if k in st:
                 getattr(self, k)[:] = st[k]
+        if "direction_world" not in st:  # a state saved before the direction filter existed
+            self.direction_world[:] = 1.0 / self.num_bins
         if "best" not in st:  # a state saved before the new_best reward existed
             self.best[:] = self._closest_remaining()
         pred = st.get("prediction")
@@ -193,6 +201,7 @@ class SearchTask:
         Returns (reward [N], terminated [N], truncated [N], found_now [N] count)."""
         c, w = self.task_cfg, self.world
         actions = np.clip(np.asarray(actions, np.float64).reshape(self.num_envs, 2), -1, 1)
+        yaw_acted = w.pose[:, 2].copy()  # the heading the prediction was made at
         self.collided = w.step(actions).copy()
         scan = w.scan()
         explored_m2 = self.map.integrate(w, scan, self.category, self.wanted)
@@ -221,6 +230,10 @@ class SearchTask:
         reward = (c.reward_found * found_now + c.reward_time + c.reward_distance_weight * progress
                   + c.reward_collision * self.collided + c.reward_explore * explored_m2)
         self.history.push(prediction, w.pose[:, :2], self.collided)
+        if prediction is not None and self.direction_filter_s > 0:
+            keep = np.exp(-1.0 / (self.direction_filter_s * w.config.robot.control_hz))
+            self.direction_world = (keep * self.direction_world + (1 - keep) * rotate_bins(
+                np.asarray(prediction, np.float32), yaw_acted)).astype(np.float32)
         self._prediction = None if prediction is None else np.asarray(prediction, np.float32)
         self.prev_action = actions.astype(np.float32)
         terminated = (~self.wanted.any(1)) | (w.collision_count > c.max_collisions)
@@ -261,7 +274,7 @@ class SearchTask:
         s, h, b = self.slots, self.history, self.num_bins
         out = np.zeros((self.num_envs, s["goal"].stop), np.float32)
         gt = self.gt_direction()
-        direction = np.where(self.pred_episode[:, None], h.last_pred, gt)
+        direction = np.where(self.pred_episode[:, None], self.predicted_direction(), gt)
         if self.mapped_direction:
             mapped = self.mapped_bearing()
             direction = np.where((self.pred_episode & mapped.any(1))[:, None], mapped, direction)
@@ -274,6 +287,15 @@ class SearchTask:
         out[:, s["prev_action"]] = self.prev_action
         out[:, s["goal"]] = self.goal_vector()
         return out
+
+    def predicted_direction(self) -> np.ndarray:
+        """float32 [N, B]: the direction input of prediction episodes, in the robot's frame: the
+        last prediction, or with ``direction_filter_s`` > 0 the world-frame filter of the
+        predictions turned into the current heading. A head whose guess turns with the robot
+        then gives a flat input instead of one the policy follows round in circles."""
+        if self.direction_filter_s > 0:
+            return rotate_bins(self.direction_world, -self.world.pose[:, 2])
+        return self.history.last_pred
 
     def gt_direction(self) -> np.ndarray:
         """float32 [N, B]: the ground-truth direction input, one-hot on the label's bin or,
@@ -337,6 +359,27 @@ def _episode_dict(ep: Episode) -> dict:
     """An episode spec as plain tuples (checkpoints load with ``weights_only=True``)."""
     return {"scene_index": int(ep.scene_index), "start": tuple(ep.start), "categories": tuple(ep.categories),
             "targets": tuple(tuple(t) for t in ep.targets), "distractors": tuple(tuple(d) for d in ep.distractors)}
+
+
+def direction_filter_seconds(model_cfg) -> float:
+    """``model.direction_filter_s`` checked (0 where a config predates it)."""
+    seconds = float(model_cfg.get("direction_filter_s", 0.0) or 0.0)
+    if seconds < 0:
+        raise ConfigError(f"model.direction_filter_s must be >= 0 seconds (0: the last prediction alone), got {seconds}")
+    return seconds
+
+
+def rotate_bins(p: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """float32 [N, B]: the distributions ``p`` [N, B] over directions (bin i at i * 2 pi / B)
+    turned by ``angle`` [N] radians counter-clockwise, linear between neighbouring bins
+    (mass is kept; a whole number of bins is an exact shift)."""
+    n, b = p.shape
+    shift = np.asarray(angle, np.float64) * (b / (2 * np.pi))
+    whole = np.floor(shift)
+    frac = (shift - whole)[:, None]
+    idx = (np.arange(b)[None, :] - whole.astype(np.int64)[:, None]) % b
+    rows = np.arange(n)[:, None]
+    return ((1 - frac) * p[rows, idx] + frac * p[rows, (idx - 1) % b]).astype(np.float32)
 
 
 def angle_bin(angle: np.ndarray, num_bins: int) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 | slot | dim | content |
 |---|---|---|
-| ``direction`` | B | the direction input: the ground-truth waypoint bin (one-hot) in ground-truth episodes, the previous step's predicted distribution in prediction episodes; uniform 1/B at reset |
+| ``direction`` | B | the direction input: the ground-truth waypoint bin (one-hot) in ground-truth episodes, the previous step's predicted distribution in prediction episodes (with `model.direction_filter_s` > 0, the predictions filtered in the world frame); uniform 1/B at reset |
 | ``pred_history`` | H*B | the H predicted distributions before the current one, oldest first (zeros at reset); predictions in every kind of episode, never the ground truth |
 | ``pose_var`` | 2 | variance (ddof 0, m²) of x and of y over the last H poses |
 | ``pred_circvar`` | 1 | circular variance 1 - \\|mean(exp(i θ))\\| in [0, 1] of the last H predicted directions, θ = centre angle (rad) of each prediction's arg-max bin (0 before any prediction) |
