@@ -192,3 +192,32 @@ def test_stuck_settings_must_be_positive_numbers(tmp_path, override):
 def test_mosab_eval_needs_exactly_one_agent(tmp_path):
     res = run_mosab("eval", "scenes.num_scenes=1", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
     assert res.returncode == 2 and "exactly one of agent" in res.stderr and "Traceback" not in res.stderr
+
+
+class _Guessing(_Constant):
+    """Spins on the spot and predicts either "straight ahead" (a guess that turns with the
+    robot) or the bin of world angle 0 (a guess that holds still while the robot turns)."""
+
+    def __init__(self, world_fixed: bool):
+        super().__init__([0.0, 1.0])
+        self.world_fixed = world_fixed
+
+    def act(self, task, obs=None):
+        action, _ = super().act(task, obs)
+        bins = np.zeros(task.num_envs, np.int64)
+        if self.world_fixed:
+            bins = np.round(-task.world.pose[:, 2] / (2 * np.pi / task.num_bins)).astype(np.int64) % task.num_bins
+        return action, np.eye(task.num_bins, dtype=np.float32)[bins]
+
+
+def test_episode_rows_tell_a_prediction_that_turns_with_the_robot_from_one_that_holds_still():
+    task = make_task(2, max_steps=120)
+    episodes = episode_set(task.world.scenes, task.task_cfg, 1, seed=1000)
+    turning = run_episodes(_Guessing(world_fixed=False), task, episodes)
+    fixed = run_episodes(_Guessing(world_fixed=True), task, episodes)
+    assert (turning.pred_world_circvar > 0.8).all() and (fixed.pred_world_circvar < 0.05).all()
+    # the label does not care what the agent guesses; spinning on the spot, it holds still too
+    np.testing.assert_allclose(turning.label_world_circvar, fixed.label_world_circvar)
+    assert (fixed.label_world_circvar < 0.05).all()
+    blind = run_episodes(_Constant([0.0, 1.0]), task, episodes)  # no predictions (SGoLAM, the oracle): NaN
+    assert blind.pred_world_circvar.isna().all() and blind.label_world_circvar.isna().all()

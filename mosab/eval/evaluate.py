@@ -64,6 +64,11 @@ class _Run:
         self.xy = np.zeros((n, self.window + 1, 2))
         self.actions = np.zeros((n, self.window + 1, 2))  # the commands that led there (how a robot stalls)
         self.collisions = np.zeros((n, self.window + 1), np.int64)  # running collision counts
+        # sums of exp(i angle) of the predicted (arg-max) and the labelled direction in the world frame:
+        # a prediction that turns with the robot spreads where the label it should name holds still
+        self.pred_dir = np.zeros(n, np.complex128)
+        self.label_dir = np.zeros(n, np.complex128)
+        self.n_dir = np.zeros(n, np.int64)
         self.stuck_m = stuck_m
 
     def deal(self, env_ids: np.ndarray) -> None:
@@ -77,6 +82,7 @@ class _Run:
         task.reset(ids, [s[2] for s in starts])
         self.xy[ids] = task.world.pose[ids, None, :2]  # an episode shorter than the window counts from its start
         self.collisions[ids] = 0
+        self.pred_dir[ids], self.label_dir[ids], self.n_dir[ids] = 0.0, 0.0, 0
         for e, i, ep in starts:
             self.episode[e] = i
             self.found_step[e] = -1
@@ -91,6 +97,11 @@ class _Run:
         task = self.task
         obs = task.observe() if self.agent.needs_observation else None
         actions, prediction = self.agent.act(task, obs)
+        if prediction is not None:  # the world direction each names, at the pose it was made at
+            yaw = task.world.pose[:, 2]
+            self.pred_dir += np.exp(1j * (yaw + np.argmax(prediction, 1) * (2 * np.pi / task.num_bins)))
+            self.label_dir += np.exp(1j * (yaw + task.labels["waypoint_angle"]))
+            self.n_dir += 1
         actions = np.asarray(actions, np.float64) * action_scale
         actions[self.episode < 0] = 0.0
         wanted_before = task.wanted.copy()
@@ -127,6 +138,16 @@ class _Run:
                 "window_collisions": int(self.collisions[e, t % slots] - self.collisions[e, (t - n) % slots])
                 if t > self.window else int(self.collisions[e, t % slots])}
 
+    def direction_spread(self, e: int) -> dict:
+        """Circular variance (0: one direction, 1: no preferred one) over slot e's episode of
+        the world direction its predictions named and of the one its labels named (NaN without
+        predictions): a head whose guess turns with the robot spreads far more than its label."""
+        n = int(self.n_dir[e])
+        if n == 0:
+            return {"pred_world_circvar": float("nan"), "label_world_circvar": float("nan")}
+        return {"pred_world_circvar": round(1 - abs(self.pred_dir[e]) / n, 4),
+                "label_world_circvar": round(1 - abs(self.label_dir[e]) / n, 4)}
+
     def finish(self, e: int, terminated: bool, truncated: bool) -> None:
         """Record the row of slot e's episode (and its figure) before the slot is reused."""
         task, w = self.task, self.task.world
@@ -148,6 +169,7 @@ class _Run:
                           # none left on the map is a search that did not reach them, else a failure to get there
                           "targets_seen": int(task.map.seen[e, : ep.k].sum()),
                           "seen_unfound": int((task.wanted[e, : ep.k] & task.map.seen[e, : ep.k]).sum()),
+                          **self.direction_spread(e),
                           "time_s": time.perf_counter() - self.t0[e]})
         if i in self.figure_set:
             title = f"{scene} ep {i}: {m['num_found']}/{ep.k} found, SPL {m['spl']:.2f}, {int(task.steps[e])} steps"
