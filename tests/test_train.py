@@ -77,7 +77,7 @@ def test_prediction_accuracy_is_logged_split_by_episode_kind_and_target_seen(tmp
     assert len(m) >= 2 and parts.notna().any(axis=1).all()  # every sample is in one part (NaN: no samples)
     assert ((parts >= 0) & (parts <= 1) | parts.isna()).all().all()
     # the overall top-1 is a weighted mean of the four parts
-    assert ((parts.min(1) <= m["pred_acc"] + 1e-4) & (m["pred_acc"] <= parts.max(1) + 1e-4)).all()
+    assert ((parts.min(axis=1) <= m["pred_acc"] + 1e-4) & (m["pred_acc"] <= parts.max(axis=1) + 1e-4)).all()
     # on a batch with known labels, each part is the mean over exactly its samples
     batch = tr.collect()
     shape = batch.batch_size
