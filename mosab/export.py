@@ -130,6 +130,7 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
     """Everything the robot side needs to feed the program, and where it came from."""
     import mosab
     from mosab.mapping.palette import Palette
+    from mosab.task.core import direction_filter_seconds
     from mosab.task.state import slots
 
     nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
@@ -164,7 +165,7 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
         "mapped_direction_note": "if true, the direction slot holds a one-hot on the bearing bin of the closest "
                                  "still-wanted target already on the map, and the previous prediction before one is",
         # model.direction_filter_s: likewise composed on the robot side
-        "direction_filter_s": float(cfg.model.get("direction_filter_s", 0.0) or 0.0),
+        "direction_filter_s": direction_filter_seconds(cfg.model),
         "direction_filter_note": "if > 0, the direction slot holds the predictions filtered in the world frame: "
                                  "f <- a f + (1 - a) rotate(prediction, yaw at the step it was made), a = exp(-1 / "
                                  "(direction_filter_s * control_hz)), f uniform at the episode start, fed as "
