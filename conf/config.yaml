@@ -91,6 +91,11 @@ model:
   # (an exponential filter with this time constant in seconds, turned into the current heading:
   # mosab/task/core.py::predicted_direction), not the last prediction alone (+ablation=direction_filter)
   direction_filter_s: 0.0
+  # the frame of the prediction history in the state vector (the head and the policy read it):
+  # made: each prediction as it was made, in the heading of its step (the paper); heading: all
+  # turned into the current heading, so a guess that holds still in the world reads the same at
+  # every entry (+ablation=history_heading; mosab/task/state.py::StateHistory.preds_in)
+  history_frame: made
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000

@@ -130,11 +130,12 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
     """Everything the robot side needs to feed the program, and where it came from."""
     import mosab
     from mosab.mapping.palette import Palette
-    from mosab.task.core import direction_filter_seconds
+    from mosab.task.core import StateInputs
     from mosab.task.state import slots
 
     nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
     sl = slots(nb, hist, cats)
+    inputs = StateInputs.of(cfg.model)
     o, robot = cfg.obs, cfg.world.robot
     return {
         "format": "torch_export", "mosab_version": mosab.__version__, "torch_version": torch.__version__,
@@ -161,15 +162,20 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
         "state": {"dim": sl["goal"].stop, "slots": {k: [v.start, v.stop] for k, v in sl.items()},
                   "content": SLOT_CONTENT},
         # model.mapped_direction: the robot side composes the direction slot itself
-        "mapped_direction": bool(cfg.model.get("mapped_direction", False)),
+        "mapped_direction": inputs.mapped_direction,
         "mapped_direction_note": "if true, the direction slot holds a one-hot on the bearing bin of the closest "
                                  "still-wanted target already on the map, and the previous prediction before one is",
         # model.direction_filter_s: likewise composed on the robot side
-        "direction_filter_s": direction_filter_seconds(cfg.model),
+        "direction_filter_s": inputs.direction_filter_s,
         "direction_filter_note": "if > 0, the direction slot holds the predictions filtered in the world frame: "
                                  "f <- a f + (1 - a) rotate(prediction, yaw at the step it was made), a = exp(-1 / "
                                  "(direction_filter_s * control_hz)), f uniform at the episode start, fed as "
                                  "rotate(f, -yaw now) (mosab/task/core.py::predicted_direction)",
+        # model.history_frame: the frame the robot side keeps the history in
+        "history_frame": inputs.history_frame,
+        "history_frame_note": "made: each history entry as the program output it, in the heading of its step; "
+                              "heading: each entry turned by (yaw it was made at - yaw now) and pred_circvar over "
+                              "the arg-max angles plus those yaws (mosab/task/state.py::StateHistory.preds_in)",
     }
 
 

@@ -126,6 +126,7 @@ def test_the_metadata_holds_the_knobs_crops_and_state_layout(smoke_run, exported
     assert meta["num_bins"] == 12 and meta["has_head"] is True and meta["mosab_version"]
     assert meta["mapped_direction"] is False  # the default: the direction slot is the previous prediction
     assert meta["direction_filter_s"] == 0.0  # ... not filtered
+    assert meta["history_frame"] == "made"  # ... and the history as it was made
     assert meta["checkpoint"] == str((smoke_run / "checkpoints" / "latest.pt").resolve())
 
 

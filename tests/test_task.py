@@ -11,7 +11,8 @@ from mosab.sim.sources import ProceduralSource
 from mosab.sim.world import WorldConfig
 from mosab.task import state as state_mod
 from mosab.task.config import TaskConfig
-from mosab.task.core import ObsConfig, SearchTask, rotate_bins
+from mosab.task.core import ObsConfig, SearchTask, StateInputs
+from mosab.task.state import rotate_bins
 from mosab.task.episodes import Episode, episode_set, sample_episode
 
 CELL = 0.033
@@ -332,7 +333,7 @@ def test_mapped_direction_feeds_the_bearing_of_a_mapped_target_in_prediction_epi
     s, pred = state_mod.slots()["direction"], np.full((1, 12), 1 / 12, np.float32)
     t.pred_episode[0], t.history.last_pred[:] = True, pred
     assert np.allclose(t.state()[0][s], pred)  # off (the default): the prediction
-    t.mapped_direction = True
+    t.inputs = StateInputs(mapped_direction=True)
     assert np.array_equal(t.state()[0][s], one_hot)  # on: the mapped target's bearing
     t.pred_episode[0] = False
     assert t.state()[0][s].argmax() == t.labels["waypoint_bin"][0]  # ground-truth episodes keep the label
@@ -356,13 +357,46 @@ def test_rotate_bins_turns_a_distribution_counter_clockwise_and_keeps_its_mass()
     np.testing.assert_allclose(np.angle(np.exp(1j * (mean(turned) - mean(p) - angles))), 0.0, atol=0.08)
 
 
+def test_history_in_the_current_heading_holds_a_world_fixed_guess_still():
+    # the robot turns on the spot while its guess names world angle 0 (so the bin it outputs
+    # moves the other way): turned into the current heading every history entry agrees, and
+    # the guesses' circular variance is that of a guess held still; as made, they spread
+    width = 2 * np.pi / 12
+
+    def run(frame):
+        t = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
+        t.inputs = StateInputs(history_frame=frame)
+        for _ in range(30):
+            b = int(np.round(-t.world.pose[0, 2] / width)) % 12
+            t.step(np.array([[0.0, 1.0]]), np.eye(12, dtype=np.float32)[[b]])
+        state = t.state()[0]
+        hist = state[t.slots["pred_history"]].reshape(t.task_cfg.history, 12)
+        now = int(np.round(-t.world.pose[0, 2] / width)) % 12  # world angle 0 in today's heading
+        off = np.abs((hist.argmax(1) - now + 6) % 12 - 6)
+        return t, hist, off, float(state[t.slots["pred_circvar"]][0])
+
+    t, hist, off, circvar = run("heading")
+    _, _, off_made, circvar_made = run("made")  # the paper's: each entry in the frame it was made in
+    assert off.max() <= 1 and off_made.max() >= 3  # it turned by 3+ bins over the history
+    assert circvar < 0.02 and circvar_made > 0.1
+    np.testing.assert_allclose(hist.sum(1), 1.0, atol=1e-5)  # turned, not lost
+    t2 = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
+    t2.inputs = t.inputs
+    t2.load_state_dict(t.state_dict())  # the headings resume with the history
+    np.testing.assert_array_equal(t2.state(), t.state())
+    old = t.state_dict()
+    for k in ("yaws", "last_yaw"):  # a task state saved before headings were kept still loads
+        old["history"].pop(k)
+    t2.load_state_dict(old)
+
+
 @pytest.mark.parametrize("seconds", [0.0, 1.0])
 def test_direction_filter_holds_a_world_fixed_guess_and_flattens_one_that_turns_with_the_robot(seconds):
     # the robot turns on the spot; guess A always names world angle 0 (so its bin moves as the
     # robot turns), guess B always says "straight ahead" (it turns with the robot)
     def run(guess):
         t = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
-        t.direction_filter_s, t.pred_episode[0] = seconds, True
+        t.inputs, t.pred_episode[0] = StateInputs(direction_filter_s=seconds), True
         for _ in range(40):
             yaw = t.world.pose[0, 2]
             b = 0 if guess == "ahead" else int(np.round(-yaw / (2 * np.pi / 12))) % 12
@@ -381,7 +415,7 @@ def test_direction_filter_holds_a_world_fixed_guess_and_flattens_one_that_turns_
         assert top2(fixed) > 0.8 and top2(turning) < 0.7 * top2(fixed)  # the turning guess is flattened ...
         assert int(turning.argmax()) in (9, 10, 11)  # ... and trails the left turn instead of leading it
     t2 = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
-    t2.direction_filter_s = seconds
+    t2.inputs = StateInputs(direction_filter_s=seconds)
     t2.load_state_dict(fixed_task.state_dict())  # the filter resumes exactly
     np.testing.assert_array_equal(t2.direction_world, fixed_task.direction_world)
     t2.reset(np.array([0]), [Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),))])

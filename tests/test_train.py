@@ -13,6 +13,7 @@ from hydra import compose, initialize_config_module
 from conftest import run_mosab
 from mosab import registry
 from mosab.errors import ConfigError
+from mosab.task.core import StateInputs
 from mosab.train import checkpoint
 from mosab.train.ppo import Trainer
 
@@ -454,33 +455,40 @@ def test_train_task_sets_the_training_episodes_and_every_evaluation_keeps_the_pr
             trainer(tmp_path / "bad", f"+train.task={{{key}:3}}")
 
 
-def test_mapped_direction_reaches_training_the_periodic_evaluation_and_the_checkpoints_agent(tmp_path):
+@pytest.mark.parametrize("override, inputs", [
+    ("model.mapped_direction=true", StateInputs(mapped_direction=True)),
+    ("model.direction_filter_s=1.5", StateInputs(direction_filter_s=1.5)),
+    ("model.history_frame=heading", StateInputs(history_frame="heading")),
+])
+def test_state_inputs_reach_training_the_periodic_evaluation_and_the_checkpoints_agent(tmp_path, override, inputs):
     from mosab.agents.learned import load_agent
 
-    tr = trainer(tmp_path, "model.mapped_direction=true", "train.eval_scenes=1", "train.eval_episodes_per_scene=1")
+    tr = trainer(tmp_path, override, "train.eval_scenes=1", "train.eval_episodes_per_scene=1")
     tr.periodic_eval()
-    assert tr.task.mapped_direction and tr._eval_task.mapped_direction
+    assert tr.task.inputs == inputs == tr._eval_task.inputs
     ev = config("checkpoint=" + str(checkpoint.save(tr, {})))
-    agent = load_agent(ev, tr._eval_task)
-    tr._eval_task.mapped_direction = False
-    agent.reset(tr._eval_task, np.arange(tr._eval_task.num_envs))
-    assert agent.mapped_direction and tr._eval_task.mapped_direction  # the checkpoint brings its own
-    assert not trainer(tmp_path / "off").task.mapped_direction  # the default: the prediction alone
-
-
-def test_direction_filter_reaches_training_the_periodic_evaluation_and_the_checkpoints_agent(tmp_path):
-    from mosab.agents.learned import load_agent
-
-    tr = trainer(tmp_path, "model.direction_filter_s=1.5", "train.eval_scenes=1", "train.eval_episodes_per_scene=1")
-    tr.periodic_eval()
-    assert tr.task.direction_filter_s == 1.5 == tr._eval_task.direction_filter_s
-    ev = config("checkpoint=" + str(checkpoint.save(tr, {})))
-    tr._eval_task.direction_filter_s = 0.0
+    tr._eval_task.inputs = StateInputs()
     load_agent(ev, tr._eval_task).reset(tr._eval_task, np.arange(tr._eval_task.num_envs))
-    assert tr._eval_task.direction_filter_s == 1.5  # the checkpoint brings its own
-    assert trainer(tmp_path / "off").task.direction_filter_s == 0.0  # the default: the last prediction
-    with pytest.raises(ConfigError, match="model.direction_filter_s must be >= 0"):
-        trainer(tmp_path / "bad", "model.direction_filter_s=-1")
+    assert tr._eval_task.inputs == inputs  # the checkpoint brings its own
+    assert trainer(tmp_path / "off").task.inputs == StateInputs()  # the default: the paper's inputs
+
+
+def test_eval_mapped_direction_turns_the_mapped_bearing_on_for_any_checkpoint(tmp_path):
+    from mosab.agents.learned import load_agent
+
+    tr = trainer(tmp_path, "model.history_frame=heading")
+    ev = config("checkpoint=" + str(checkpoint.save(tr, {})), "eval.mapped_direction=true")
+    load_agent(ev, tr.task).reset(tr.task, np.arange(tr.task.num_envs))
+    assert tr.task.inputs == StateInputs(mapped_direction=True, history_frame="heading")  # the rest: the checkpoint's
+
+
+@pytest.mark.parametrize("override, message", [
+    ("model.direction_filter_s=-1", "model.direction_filter_s must be >= 0"),
+    ("model.history_frame=north", "model.history_frame must be one of made, heading"),
+])
+def test_a_bad_state_input_is_a_one_line_config_error(tmp_path, override, message):
+    with pytest.raises(ConfigError, match=message):
+        trainer(tmp_path, override)
 
 
 def test_finished_episodes_release_a_sample_once_a_done_closes_its_episode():

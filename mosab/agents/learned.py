@@ -3,6 +3,8 @@ deterministic actions by default, with the deployment knobs of the paper's
 real-robot test (action scale, softmax temperature)."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import torch
 from omegaconf import OmegaConf
@@ -13,7 +15,7 @@ from mosab.agents import checkpoint_io
 from mosab.agents.actions import POLICY_ACTION
 from mosab.agents.policy import SearchModel
 from mosab.precision import eval_bf16
-from mosab.task.core import direction_filter_seconds
+from mosab.task.core import StateInputs
 
 #: config keys that shape the network: a checkpoint must agree on them
 ARCH_KEYS = ("model", "obs.coarse_px", "obs.fine_px", "task.num_categories", "task.history", "world.geodesic.num_bins")
@@ -50,20 +52,18 @@ class LearnedAgent:
 
     def __init__(self, model: SearchModel, deterministic: bool = True, temperature: float = 1.0,
                  bf16: bool = False, inflate_m: float = 0.0, ground_truth_direction: bool = False,
-                 mapped_direction: bool = False, direction_filter_s: float = 0.0):
+                 inputs: StateInputs = StateInputs()):
         self.model, self.deterministic = model, deterministic
         self.temperature, self.bf16 = temperature, bf16  # eval.action_scale is applied by run_episodes
         self.inflate_m = inflate_m
         self.ground_truth_direction = ground_truth_direction
-        self.mapped_direction = mapped_direction
-        self.direction_filter_s = direction_filter_s  # the checkpoint's model.direction_filter_s
+        self.inputs = inputs  # the model's own (a checkpoint's model config: StateInputs.of)
 
     def reset(self, task, env_ids: np.ndarray) -> None:
         # prediction-only, as the paper evaluates; the ground truth only as a diagnostic
         # (eval.ground_truth_direction: the policy with a perfect predictor)
         task.pred_episode[env_ids] = not self.ground_truth_direction
-        task.mapped_direction = self.mapped_direction
-        task.direction_filter_s = self.direction_filter_s
+        task.inputs = self.inputs
 
     @torch.no_grad()
     def act(self, task, obs: dict) -> tuple[np.ndarray, np.ndarray | None]:
@@ -134,10 +134,11 @@ def load_agent(cfg, task) -> LearnedAgent:
     model = checkpoint_io.load_model(st, task)
     ev = cfg.eval
     device = next(model.encoder.parameters()).device
+    inputs = StateInputs.of(ck_cfg.model)
+    if ev.get("mapped_direction", False):  # a diagnostic on any checkpoint: the mapped bearing once there is one
+        inputs = replace(inputs, mapped_direction=True)
     return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
                         temperature=float(ev.get("temperature", 1.0)) * float(ck_cfg.model.head.temperature),
                         bf16=eval_bf16(ev.get("bf16", "auto"), ck_cfg.train.bf16, device), inflate_m=float(ev.get("inflate_m", 0.0)),
                         ground_truth_direction=bool(ev.get("ground_truth_direction", False)),
-                        mapped_direction=bool(ck_cfg.model.get("mapped_direction", False))
-                        or bool(ev.get("mapped_direction", False)),
-                        direction_filter_s=direction_filter_seconds(ck_cfg.model))
+                        inputs=inputs)

@@ -25,7 +25,7 @@ from mosab.sim.sources import sample_scene_indices
 from mosab.sim.world import World, WorldConfig
 from mosab.task.config import TaskConfig
 from mosab.task.episodes import Episode, sample_episode
-from mosab.task.state import StateHistory, slots
+from mosab.task.state import StateHistory, rotate_bins, slots
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,36 @@ class ObsConfig:
     def __post_init__(self) -> None:
         if min(self.coarse_px, self.fine_px) < 8 or min(self.coarse_m, self.fine_m) <= 0:
             raise ConfigError("obs: crop sizes must be >= 8 px and extents > 0 m")
+
+
+HISTORY_FRAMES = ("made", "heading")
+
+
+@dataclass(frozen=True)
+class StateInputs:
+    """How the agent's own predictions enter its state vector: choices of the model (its
+    ``model`` config), so a checkpoint brings them to every task it acts in."""
+
+    #: in prediction episodes the direction input is the bearing of the closest wanted target
+    #: already on the map where there is one, the prediction elsewhere (model.mapped_direction)
+    mapped_direction: bool = False
+    #: > 0: in prediction episodes the direction input is the predictions filtered in the world
+    #: frame with this time constant (seconds; model.direction_filter_s), the last one alone at 0
+    direction_filter_s: float = 0.0
+    #: the prediction history's frame (model.history_frame): "made", each prediction in the
+    #: heading it was made at; "heading", all turned into the current heading
+    history_frame: str = "made"
+
+    @classmethod
+    def of(cls, model_cfg) -> StateInputs:
+        """The choices of a ``model`` config, checked (a key a config predates: its default)."""
+        seconds = float(model_cfg.get("direction_filter_s", 0.0) or 0.0)
+        if seconds < 0:
+            raise ConfigError(f"model.direction_filter_s must be >= 0 seconds (0: the last prediction alone), got {seconds}")
+        frame = str(model_cfg.get("history_frame", "made") or "made")
+        if frame not in HISTORY_FRAMES:
+            raise ConfigError(f"model.history_frame must be one of {', '.join(HISTORY_FRAMES)}, got {frame!r}")
+        return cls(bool(model_cfg.get("mapped_direction", False)), seconds, frame)
 
 
 class SearchTask:
@@ -73,12 +103,7 @@ class SearchTask:
         #: per env, geodesic legs of its episode: d0 [k] start -> target, D [k, k] target -> target
         self.legs: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
         self.pred_episode = np.zeros(n, bool)  # True: the direction input is the agent's own prediction
-        #: True: in prediction episodes the direction input is the bearing of the closest wanted
-        #: target already on the map where there is one (model.mapped_direction), the prediction elsewhere
-        self.mapped_direction = False
-        #: > 0: in prediction episodes the direction input is the predictions filtered in the world
-        #: frame with this time constant (seconds; model.direction_filter_s), the last one alone at 0
-        self.direction_filter_s = 0.0
+        self.inputs = StateInputs()  # the acting model's choices (a trainer or an agent sets them)
         #: the filtered prediction, bin j at world angle j * 360/B degrees (uniform at reset)
         self.direction_world = np.full((n, self.num_bins), 1.0 / self.num_bins, np.float32)
         #: called at every reset with the number of new episodes -> their kinds (the curriculum)
@@ -229,9 +254,9 @@ class SearchTask:
         self.best = np.where(found_now > 0, d_now, np.minimum(self.best, d_now))
         reward = (c.reward_found * found_now + c.reward_time + c.reward_distance_weight * progress
                   + c.reward_collision * self.collided + c.reward_explore * explored_m2)
-        self.history.push(prediction, w.pose[:, :2], self.collided)
-        if prediction is not None and self.direction_filter_s > 0:
-            keep = np.exp(-1.0 / (self.direction_filter_s * w.config.robot.control_hz))
+        self.history.push(prediction, w.pose[:, :2], self.collided, yaw_acted)
+        if prediction is not None and self.inputs.direction_filter_s > 0:
+            keep = np.exp(-1.0 / (self.inputs.direction_filter_s * w.config.robot.control_hz))
             self.direction_world = (keep * self.direction_world + (1 - keep) * rotate_bins(
                 np.asarray(prediction, np.float32), yaw_acted)).astype(np.float32)
         self._prediction = None if prediction is None else np.asarray(prediction, np.float32)
@@ -275,13 +300,15 @@ class SearchTask:
         out = np.zeros((self.num_envs, s["goal"].stop), np.float32)
         gt = self.gt_direction()
         direction = np.where(self.pred_episode[:, None], self.predicted_direction(), gt)
-        if self.mapped_direction:
+        if self.inputs.mapped_direction:
             mapped = self.mapped_bearing()
             direction = np.where((self.pred_episode & mapped.any(1))[:, None], mapped, direction)
         out[:, s["direction"]] = direction
-        out[:, s["pred_history"]] = h.preds.reshape(self.num_envs, -1)
+        turned = self.inputs.history_frame == "heading"
+        preds = h.preds_in(self.world.pose[:, 2]) if turned else h.preds
+        out[:, s["pred_history"]] = preds.reshape(self.num_envs, -1)
         out[:, s["pose_var"]] = h.pose_var()
-        out[:, s["pred_circvar"]] = h.pred_circvar()[:, None]
+        out[:, s["pred_circvar"]] = h.pred_circvar(world=turned)[:, None]
         out[:, s["collision"]] = self.collided[:, None]
         out[:, s["collision_recent"]] = h.collisions.mean(1, keepdims=True)
         out[:, s["prev_action"]] = self.prev_action
@@ -293,7 +320,7 @@ class SearchTask:
         last prediction, or with ``direction_filter_s`` > 0 the world-frame filter of the
         predictions turned into the current heading. A head whose guess turns with the robot
         then gives a flat input instead of one the policy follows round in circles."""
-        if self.direction_filter_s > 0:
+        if self.inputs.direction_filter_s > 0:
             return rotate_bins(self.direction_world, -self.world.pose[:, 2])
         return self.history.last_pred
 
@@ -361,25 +388,7 @@ def _episode_dict(ep: Episode) -> dict:
             "targets": tuple(tuple(t) for t in ep.targets), "distractors": tuple(tuple(d) for d in ep.distractors)}
 
 
-def direction_filter_seconds(model_cfg) -> float:
-    """``model.direction_filter_s`` checked (0 where a config predates it)."""
-    seconds = float(model_cfg.get("direction_filter_s", 0.0) or 0.0)
-    if seconds < 0:
-        raise ConfigError(f"model.direction_filter_s must be >= 0 seconds (0: the last prediction alone), got {seconds}")
-    return seconds
 
-
-def rotate_bins(p: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """float32 [N, B]: the distributions ``p`` [N, B] over directions (bin i at i * 2 pi / B)
-    turned by ``angle`` [N] radians counter-clockwise, linear between neighbouring bins
-    (mass is kept; a whole number of bins is an exact shift)."""
-    n, b = p.shape
-    shift = np.asarray(angle, np.float64) * (b / (2 * np.pi))
-    whole = np.floor(shift)
-    frac = (shift - whole)[:, None]
-    idx = (np.arange(b)[None, :] - whole.astype(np.int64)[:, None]) % b
-    rows = np.arange(n)[:, None]
-    return ((1 - frac) * p[rows, idx] + frac * p[rows, (idx - 1) % b]).astype(np.float32)
 
 
 def angle_bin(angle: np.ndarray, num_bins: int) -> np.ndarray:

@@ -22,8 +22,7 @@ def evaluate_training_policy(trainer) -> dict:
         trainer._eval_episodes = episode_set(subset, trainer._eval_task.task_cfg, int(t.eval_episodes_per_scene),
                                              seed=int(cfg.eval.seed))
     agent = LearnedAgent(trainer.model, deterministic=True, bf16=trainer.bf16,
-                         mapped_direction=trainer.task.mapped_direction,
-                         direction_filter_s=trainer.task.direction_filter_s)
+                         inputs=trainer.task.inputs)
     start = time.perf_counter()
     trainer.modules.eval()
     df = run_episodes(agent, trainer._eval_task, trainer._eval_episodes)

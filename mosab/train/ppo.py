@@ -31,7 +31,7 @@ from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.precision import use_bf16
 from mosab.progress import Progress
 from mosab.registry import get
-from mosab.task.core import build_task, direction_filter_seconds
+from mosab.task.core import StateInputs, build_task
 from mosab.task.torchrl_env import MultiObjectSearchEnv
 from mosab.train import checkpoint
 from mosab.train.finished import FinishedEpisodes
@@ -81,8 +81,7 @@ class Trainer:
         self.grad_stop = get("grad_stop", cfg.grad_stop.name)
         self.task = build_task(training_task(cfg))  # periodic evaluations keep cfg.task
         self.task.episode_mode = self.curriculum.draw
-        self.task.mapped_direction = bool(cfg.model.get("mapped_direction", False))
-        self.task.direction_filter_s = direction_filter_seconds(cfg.model)
+        self.task.inputs = StateInputs.of(cfg.model)
         self.env = MultiObjectSearchEnv(self.task, device=self.device)  # outputs land on the model's device
         tc = self.task.task_cfg
         self.model: SearchModel = build_model(cfg, self.task.observe(), self.task.num_bins, tc.history,
