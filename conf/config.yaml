@@ -96,6 +96,10 @@ model:
   # turned into the current heading, so a guess that holds still in the world reads the same at
   # every entry (+ablation=history_heading; mosab/task/state.py::StateHistory.preds_in)
   history_frame: made
+  # true: the state vector ends in a frontier slot, per direction bin exp(-d / 3 m) of the closest
+  # unexplored coarse-crop pixel beside free space (mosab/mapping/frontier.py), which the policy
+  # reads; the head does not. What a frontier explorer plans towards, made explicit (+ablation=frontier_hint)
+  frontier_hint: false
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000

@@ -47,6 +47,7 @@ SLOT_CONTENT = {
     "collision_recent": "fraction of the last `history` steps with a collision",
     "prev_action": "the action just executed (the previous action output), in [-1, 1]",
     "goal": "1 per still-wanted target category, else 0",
+    "frontier": "with frontier_hint only: per bin, how close the frontier comes in the coarse crop (frontier_note)",
 }
 
 
@@ -112,12 +113,14 @@ def model_from_checkpoint(st: dict):
 
 def export_program(model, cfg, temperature: float, action_scale: float) -> torch.export.ExportedProgram:
     """The ExportedProgram of ``model`` with a dynamic batch dimension."""
+    from mosab.task.core import StateInputs
     from mosab.task.state import state_dim
 
     policy = DeployedPolicy(model, temperature, action_scale).eval()
     policy.requires_grad_(False)  # inference only: the robot's outputs carry no autograd graph
     b, S, s = EXAMPLE_BATCH, int(cfg.obs.coarse_px), int(cfg.obs.fine_px)
-    d = state_dim(int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories))
+    d = state_dim(int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories),
+                  StateInputs.of(cfg.model).frontier_hint)
     example = (torch.zeros(b, 3, S, S, dtype=torch.uint8), torch.zeros(b, 3, s, s, dtype=torch.uint8),
                torch.zeros(b, d))
     batch = torch.export.Dim("batch", min=1)
@@ -131,17 +134,17 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
     import mosab
     from mosab.mapping.palette import Palette
     from mosab.task.core import StateInputs
-    from mosab.task.state import slots
+    from mosab.task.state import slots, state_dim_of
 
     nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
-    sl = slots(nb, hist, cats)
     inputs = StateInputs.of(cfg.model)
+    sl = slots(nb, hist, cats, inputs.frontier_hint)
     o, robot = cfg.obs, cfg.world.robot
     return {
         "format": "torch_export", "mosab_version": mosab.__version__, "torch_version": torch.__version__,
         "checkpoint": str(ck_path.resolve()), "arm": cfg.get("arm"), "dtype": "float32 (no bf16 autocast)",
         "inputs": {"coarse_map": f"uint8 [B,3,{o.coarse_px},{o.coarse_px}]",
-                   "fine_map": f"uint8 [B,3,{o.fine_px},{o.fine_px}]", "state": f"float32 [B,{sl['goal'].stop}]"},
+                   "fine_map": f"uint8 [B,3,{o.fine_px},{o.fine_px}]", "state": f"float32 [B,{state_dim_of(sl)}]"},
         "outputs": {"action": "float32 [B,2]: (v, w) in [-1,1], action_scale applied; v = a0 * max_linear_mps, "
                               "w = a1 * max_angular_rps (counter-clockwise)",
                     "prediction": f"float32 [B,{nb}]: distribution over direction bins at the temperature"
@@ -159,7 +162,7 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
         "num_bins": nb, "bins": "bin i centred at i * 360/num_bins degrees, 0 straight ahead, counter-clockwise",
         "history": hist, "num_categories": cats, "has_head": has_head,
         "action_parametrisation": str(cfg.model.action.name),
-        "state": {"dim": sl["goal"].stop, "slots": {k: [v.start, v.stop] for k, v in sl.items()},
+        "state": {"dim": state_dim_of(sl), "slots": {k: [v.start, v.stop] for k, v in sl.items()},
                   "content": SLOT_CONTENT},
         # model.mapped_direction: the robot side composes the direction slot itself
         "mapped_direction": inputs.mapped_direction,
@@ -176,6 +179,11 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
         "history_frame_note": "made: each history entry as the program output it, in the heading of its step; "
                               "heading: each entry turned by (yaw it was made at - yaw now) and pred_circvar over "
                               "the arg-max angles plus those yaws (mosab/task/state.py::StateHistory.preds_in)",
+        # model.frontier_hint: the state ends in the frontier slot, read off the coarse crop
+        "frontier_hint": inputs.frontier_hint,
+        "frontier_note": "if true, the last num_bins state values are, per bin, exp(-d / 3 m) of the closest "
+                         "unexplored coarse-crop pixel 4-adjacent to a free, trace or door pixel, at least 0.8 m "
+                         "out, 0 where none (mosab/mapping/frontier.py::frontier_closeness)",
     }
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import torch
 
-from mosab.task.state import slots
+from mosab.task.state import slots, state_dim_of
 
 
 def mirror_bins(num_bins: int) -> torch.Tensor:
@@ -30,9 +30,12 @@ def mirror_maps(maps: torch.Tensor) -> torch.Tensor:
 def mirror_state(state: torch.Tensor, num_bins: int, history: int, num_categories: int) -> torch.Tensor:
     """The state vector [N, D] of the mirrored world (:mod:`mosab.task.state`)."""
     sl = slots(num_bins, history, num_categories)
+    sl = slots(num_bins, history, num_categories, frontier=state.shape[1] > state_dim_of(sl))
     perm = mirror_bins(num_bins).to(state.device)
     out = state.clone()
-    out[:, sl["direction"]] = state[:, sl["direction"]][:, perm]
+    for name in ("direction", "frontier"):
+        if name in sl:
+            out[:, sl[name]] = state[:, sl[name]][:, perm]
     hist = state[:, sl["pred_history"]].reshape(len(state), history, num_bins)
     out[:, sl["pred_history"]] = hist[..., perm].reshape(len(state), history * num_bins)
     out[:, sl["prev_action"].start + 1] = -state[:, sl["prev_action"].start + 1]  # (linear, angular)

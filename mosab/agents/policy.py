@@ -19,7 +19,8 @@ from torchrl.modules import ValueOperator
 
 from mosab.errors import ConfigError
 from mosab.registry import get
-from mosab.task.state import HEAD_SLOTS, slots as state_slots
+from mosab.task.core import StateInputs
+from mosab.task.state import HEAD_SLOTS, slots as state_slots, state_dim_of
 
 
 class FusionBody(nn.Module):
@@ -97,8 +98,8 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     coarse = _encoder(enc_cfg.coarse, obs["coarse_map"].shape[-1], 256)
     fine = _encoder(enc_cfg.fine, obs["fine_map"].shape[-1], 128)
     map_encoder = MapEncoder(coarse, fine)
-    sl = state_slots(num_bins, history, num_categories)
-    state_dim = sl["goal"].stop
+    sl = state_slots(num_bins, history, num_categories, StateInputs.of(m).frontier_hint)
+    state_dim = state_dim_of(sl)
     head_cls = get("head", m.head.name)
     head_index = torch.cat([torch.arange(sl[k].start, sl[k].stop) for k in _head_slots(m.head)])
     head = head_cls(in_dim=map_encoder.out_dim + len(head_index), num_bins=num_bins,

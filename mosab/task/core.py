@@ -18,6 +18,7 @@ import numpy as np
 
 from mosab.errors import ConfigError
 from mosab.mapping.crops import egocentric_crops
+from mosab.mapping.frontier import frontier_closeness
 from mosab.mapping.palette import Palette
 from mosab.mapping.semantic_map import SemanticMap
 from mosab.sim import geodesic
@@ -25,7 +26,7 @@ from mosab.sim.sources import sample_scene_indices
 from mosab.sim.world import World, WorldConfig
 from mosab.task.config import TaskConfig
 from mosab.task.episodes import Episode, sample_episode
-from mosab.task.state import StateHistory, rotate_bins, slots
+from mosab.task.state import StateHistory, rotate_bins, slots, state_dim_of
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,9 @@ class StateInputs:
     #: the prediction history's frame (model.history_frame): "made", each prediction in the
     #: heading it was made at; "heading", all turned into the current heading
     history_frame: str = "made"
+    #: the state vector ends in the frontier slot (model.frontier_hint): per direction bin, how
+    #: close the map's frontier comes in the coarse crop
+    frontier_hint: bool = False
 
     @classmethod
     def of(cls, model_cfg) -> StateInputs:
@@ -72,7 +76,8 @@ class StateInputs:
         frame = str(model_cfg.get("history_frame", "made") or "made")
         if frame not in HISTORY_FRAMES:
             raise ConfigError(f"model.history_frame must be one of {', '.join(HISTORY_FRAMES)}, got {frame!r}")
-        return cls(bool(model_cfg.get("mapped_direction", False)), seconds, frame)
+        return cls(bool(model_cfg.get("mapped_direction", False)), seconds, frame,
+                   bool(model_cfg.get("frontier_hint", False)))
 
 
 class SearchTask:
@@ -89,7 +94,6 @@ class SearchTask:
         self.map = SemanticMap(self.world, obs.trace_radius_m, self.palette)
         n, g = world.num_envs, world.max_goals
         self.num_envs, self.num_bins = n, world.geodesic.num_bins
-        self.slots = slots(self.num_bins, task.history, task.num_categories)
         self.history = StateHistory(n, self.num_bins, task.history)
         self.category = np.full((n, g), -1, np.int64)  # per goal slot; -1 = empty
         self.wanted = np.zeros((n, g), bool)
@@ -294,10 +298,16 @@ class SearchTask:
         self.labels["target_seen"][:] = has & self.map.seen[rows, closest]
 
     # -- observations -------------------------------------------------------------
-    def state(self) -> np.ndarray:
-        """float32 [N, D] robot-state vector (slots documented in :mod:`mosab.task.state`)."""
+    @property
+    def slots(self) -> dict[str, slice]:
+        """The state vector's layout for the acting model's inputs (:mod:`mosab.task.state`)."""
+        return slots(self.num_bins, self.task_cfg.history, self.task_cfg.num_categories, self.inputs.frontier_hint)
+
+    def state(self, coarse: np.ndarray | None = None) -> np.ndarray:
+        """float32 [N, D] robot-state vector (slots documented in :mod:`mosab.task.state`);
+        ``coarse``: this step's coarse crops, if made already (the frontier slot reads them)."""
         s, h, b = self.slots, self.history, self.num_bins
-        out = np.zeros((self.num_envs, s["goal"].stop), np.float32)
+        out = np.zeros((self.num_envs, state_dim_of(s)), np.float32)
         gt = self.gt_direction()
         direction = np.where(self.pred_episode[:, None], self.predicted_direction(), gt)
         if self.inputs.mapped_direction:
@@ -313,6 +323,10 @@ class SearchTask:
         out[:, s["collision_recent"]] = h.collisions.mean(1, keepdims=True)
         out[:, s["prev_action"]] = self.prev_action
         out[:, s["goal"]] = self.goal_vector()
+        if "frontier" in s:
+            o = self.obs_cfg
+            coarse = self.crops()[0] if coarse is None else coarse
+            out[:, s["frontier"]] = frontier_closeness(coarse, self.palette, o.coarse_m, b)
         return out
 
     def predicted_direction(self) -> np.ndarray:
@@ -370,7 +384,7 @@ class SearchTask:
 
     def observe(self) -> dict[str, np.ndarray]:
         coarse, fine = self.crops()
-        return {"coarse_map": coarse, "fine_map": fine, "state": self.state(), "goal": self.goal_vector(),
+        return {"coarse_map": coarse, "fine_map": fine, "state": self.state(coarse), "goal": self.goal_vector(),
                 **{k: v.copy() for k, v in self.labels.items()}}
 
     def info(self) -> dict[str, np.ndarray]:

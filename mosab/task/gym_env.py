@@ -16,6 +16,7 @@ from mosab import GYM_ENV_ID as ENV_ID  # registered by `import mosab` (mosab/__
 from mosab.sim.world import WorldConfig
 from mosab.task.config import TaskConfig
 from mosab.task.core import ObsConfig, SearchTask
+from mosab.task.state import state_dim_of
 
 
 class MultiObjectSearchGym(gym.Env):
@@ -44,8 +45,8 @@ class MultiObjectSearchGym(gym.Env):
         """Per-slot bounds: probabilities and flags in [0, 1], the action in [-1, 1], and
         the pose variance at most (span / 2)² for the span driven in H steps."""
         s, t = self.task.slots, self.task
-        low = np.zeros(s["goal"].stop, np.float32)
-        high = np.ones(s["goal"].stop, np.float32)
+        low = np.zeros(state_dim_of(s), np.float32)
+        high = np.ones(state_dim_of(s), np.float32)
         low[s["prev_action"]] = -1.0
         robot = t.world.config.robot
         span = t.task_cfg.history * robot.max_linear_mps / robot.control_hz

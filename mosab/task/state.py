@@ -10,6 +10,7 @@
 | ``collision_recent`` | 1 | fraction of the last H steps with a collision |
 | ``prev_action`` | 2 | the action just executed, clipped to [-1, 1] |
 | ``goal`` | C | still-wanted target categories (1 = still to find) |
+| ``frontier`` | B or 0 | with `model.frontier_hint`: per direction bin, how close the map's frontier comes in the coarse crop (:mod:`mosab.mapping.frontier`); absent otherwise |
 
 Everything but ``direction`` is computed from predictions, poses, collisions,
 actions and the goal, never from the ground truth, so the prediction head may
@@ -24,10 +25,12 @@ from __future__ import annotations
 import numpy as np
 
 
-def slots(num_bins: int = 12, history: int = 16, num_categories: int = 6) -> dict[str, slice]:
-    """Name -> slice of each slot in the state vector."""
+def slots(num_bins: int = 12, history: int = 16, num_categories: int = 6, frontier: bool = False) -> dict[str, slice]:
+    """Name -> slice of each slot in the state vector (``frontier``: with the frontier slot,
+    last, so that every other slot keeps its place)."""
     dims = [("direction", num_bins), ("pred_history", history * num_bins), ("pose_var", 2), ("pred_circvar", 1),
             ("collision", 1), ("collision_recent", 1), ("prev_action", 2), ("goal", num_categories)]
+    dims += [("frontier", num_bins)] if frontier else []
     out, at = {}, 0
     for name, dim in dims:
         out[name] = slice(at, at + dim)
@@ -35,8 +38,13 @@ def slots(num_bins: int = 12, history: int = 16, num_categories: int = 6) -> dic
     return out
 
 
-def state_dim(num_bins: int = 12, history: int = 16, num_categories: int = 6) -> int:
-    return max(s.stop for s in slots(num_bins, history, num_categories).values())
+def state_dim(num_bins: int = 12, history: int = 16, num_categories: int = 6, frontier: bool = False) -> int:
+    return state_dim_of(slots(num_bins, history, num_categories, frontier))
+
+
+def state_dim_of(layout: dict[str, slice]) -> int:
+    """The length of a state vector with the slots ``layout``."""
+    return max(s.stop for s in layout.values())
 
 
 #: Slots the prediction head may see (everything but the direction input).

@@ -1,0 +1,77 @@
+"""The frontier slot (model.frontier_hint): hand-drawn crops with known answers, the task's
+state vector and the mirrored state."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from mosab.agents.mirror import mirror_state
+from mosab.mapping.frontier import INNER_RADIUS_M, frontier_closeness
+from mosab.mapping.palette import Palette
+from mosab.task import state as state_mod
+from mosab.task.core import StateInputs
+from mosab.task.episodes import Episode
+
+from test_task import drive, room, task_in
+
+SIZE, EXTENT = 64, 14.784
+PIXEL = EXTENT / SIZE
+CENTRE = (0.5 * SIZE - np.arange(SIZE) - 0.5) * PIXEL
+AHEAD, LEFT = np.meshgrid(CENTRE, CENTRE, indexing="ij")  # row: ahead of the robot, column: left of it
+
+
+def paint(crop, where, rgb):
+    for ch in range(3):
+        crop[ch][where] = rgb[ch]
+
+
+def test_a_free_disc_in_the_unknown_has_its_edge_at_the_same_closeness_in_every_bin():
+    crop = np.zeros((1, 3, SIZE, SIZE), np.uint8)
+    paint(crop[0], np.hypot(AHEAD, LEFT) < 2.5, Palette().free)
+    out = frontier_closeness(crop, Palette(), EXTENT, 12)[0]
+    # the closest unexplored pixel beside the disc lies 2.5 m out, within a pixel
+    assert np.all(out >= np.exp(-(2.5 + PIXEL) / 3.0)) and np.all(out <= np.exp(-(2.5 - PIXEL) / 3.0))
+
+
+def test_a_corridor_ahead_that_ends_in_the_unknown_lights_the_bin_ahead_only():
+    pal = Palette()
+    crop = np.zeros((2, 3, SIZE, SIZE), np.uint8)
+    for e in range(2):
+        paint(crop[e], np.ones((SIZE, SIZE), bool), pal.wall)
+    corridor = (np.abs(LEFT) < 0.5) & (AHEAD > -0.5) & (AHEAD < 4.0)
+    paint(crop[0], corridor, pal.free)
+    paint(crop[0], (np.abs(LEFT) < 0.5) & (AHEAD >= 4.0) & (AHEAD < 5.0), pal.unexplored)
+    paint(crop[1], corridor, pal.trace)  # the same corridor, walled off at its end: no frontier
+    out = frontier_closeness(crop, pal, EXTENT, 12)
+    assert out[0, 0] == pytest.approx(np.exp(-4.0 / 3.0), abs=0.02) and not out[0, 1:].any()
+    assert not out[1].any()
+
+
+def test_frontier_next_to_the_robot_is_left_out():
+    crop = np.zeros((1, 3, SIZE, SIZE), np.uint8)
+    paint(crop[0], np.hypot(AHEAD, LEFT) < INNER_RADIUS_M - 2 * PIXEL, Palette().free)
+    assert not frontier_closeness(crop, Palette(), EXTENT, 12).any()
+
+
+def test_the_task_appends_the_frontier_slot_of_its_coarse_crop_only_when_asked():
+    t = task_in(room(), Episode(0, (1.0, 2.0, 0.0), (4,), ((5.5, 2.0),)))
+    drive(t, [0.0, 0.0], 1)
+    base = t.observe()["state"]
+    assert base.shape[1] == state_mod.state_dim() and "frontier" not in t.slots
+    t.inputs = StateInputs(frontier_hint=True)
+    obs = t.observe()
+    s = t.slots
+    assert obs["state"].shape[1] == state_mod.state_dim(frontier=True) == base.shape[1] + 12
+    assert np.array_equal(obs["state"][:, :base.shape[1]], base)  # every other slot keeps its place
+    expected = frontier_closeness(obs["coarse_map"], t.palette, t.obs_cfg.coarse_m, 12)
+    assert np.array_equal(obs["state"][:, s["frontier"]], expected) and expected.any()
+    assert np.array_equal(t.state()[:, s["frontier"]], expected)  # the same without crops at hand
+
+
+def test_the_mirrored_state_mirrors_the_frontier_bins():
+    sl = state_mod.slots(frontier=True)
+    state = torch.zeros(1, state_mod.state_dim(frontier=True))
+    state[0, sl["frontier"].start + 2] = 0.7  # 60 deg to the left
+    out = mirror_state(state, 12, 16, 6)
+    assert out[0, sl["frontier"]].argmax() == 10 and out[0, sl["frontier"]].max() == pytest.approx(0.7)
