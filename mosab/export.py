@@ -132,6 +132,7 @@ def export_program(model, cfg, temperature: float, action_scale: float) -> torch
 def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_head: bool) -> dict:
     """Everything the robot side needs to feed the program, and where it came from."""
     import mosab
+    from mosab.mapping.frontier import INNER_RADIUS_M, SCALE_M
     from mosab.mapping.palette import Palette
     from mosab.task.core import StateInputs
     from mosab.task.state import slots, state_dim_of
@@ -181,9 +182,9 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
                               "the arg-max angles plus those yaws (mosab/task/state.py::StateHistory.preds_in)",
         # model.frontier_hint: the state ends in the frontier slot, read off the coarse crop
         "frontier_hint": inputs.frontier_hint,
-        "frontier_note": "if true, the last num_bins state values are, per bin, exp(-d / 3 m) of the closest "
-                         "unexplored coarse-crop pixel 4-adjacent to a free, trace or door pixel, at least 0.8 m "
-                         "out, 0 where none (mosab/mapping/frontier.py::frontier_closeness)",
+        "frontier_note": f"if true, the last num_bins state values are, per bin, exp(-d / {SCALE_M} m) of the "
+                         "closest unexplored coarse-crop pixel 4-adjacent to a free, trace or door pixel, at least "
+                         f"{INNER_RADIUS_M} m out, 0 where none (mosab/mapping/frontier.py::frontier_closeness)",
     }
 
 

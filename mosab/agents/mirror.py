@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import torch
 
-from mosab.task.state import slots, state_dim_of
+from mosab.task.state import slots, state_dim
 
 
 def mirror_bins(num_bins: int) -> torch.Tensor:
@@ -29,8 +29,8 @@ def mirror_maps(maps: torch.Tensor) -> torch.Tensor:
 
 def mirror_state(state: torch.Tensor, num_bins: int, history: int, num_categories: int) -> torch.Tensor:
     """The state vector [N, D] of the mirrored world (:mod:`mosab.task.state`)."""
-    sl = slots(num_bins, history, num_categories)
-    sl = slots(num_bins, history, num_categories, frontier=state.shape[1] > state_dim_of(sl))
+    with_frontier = state.shape[1] > state_dim(num_bins, history, num_categories)
+    sl = slots(num_bins, history, num_categories, with_frontier)
     perm = mirror_bins(num_bins).to(state.device)
     out = state.clone()
     for name in ("direction", "frontier"):

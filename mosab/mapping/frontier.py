@@ -15,10 +15,13 @@ from functools import lru_cache
 import numpy as np
 
 from mosab.mapping.palette import Palette
+from mosab.sim.geodesic import angle_bin
 
 #: pixels closer than this to the robot are left out: the robot disc and the prediction
 #: marks are drawn there (crops.MARK_RADIUS_M = 0.5 m, plus a pixel), and a frontier that close says no direction
 INNER_RADIUS_M = 0.8
+#: the closeness exp(-d / SCALE_M): 0.72 at 1 m, 0.1 at the coarse crop's edge (7.4 m)
+SCALE_M = 3.0
 
 
 @lru_cache(maxsize=16)
@@ -29,9 +32,7 @@ def _geometry(size: int, extent_m: float, num_bins: int, scale_m: float):
     centre = (0.5 * size - np.arange(size) - 0.5) * pixel_m  # ahead of / left of the robot
     ahead, left = np.meshgrid(centre, centre, indexing="ij")  # row i: ahead, column j: left
     dist = np.hypot(ahead, left).ravel()
-    width = 2 * np.pi / num_bins
-    bins = np.minimum(np.floor(np.mod(np.arctan2(left, ahead).ravel() + width / 2, 2 * np.pi) / width),
-                      num_bins - 1).astype(np.int64)
+    bins = angle_bin(np.arctan2(left, ahead).ravel(), num_bins)
     order = np.argsort(bins, kind="stable")
     starts = np.searchsorted(bins[order], np.arange(num_bins))
     if len(np.unique(bins)) < num_bins:
@@ -43,7 +44,7 @@ def _geometry(size: int, extent_m: float, num_bins: int, scale_m: float):
 
 
 def frontier_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num_bins: int,
-                       scale_m: float = 3.0) -> np.ndarray:
+                       scale_m: float = SCALE_M) -> np.ndarray:
     """float32 [N, B] from uint8 [N, 3, S, S] heading-up crops covering ``extent_m``."""
     n, _, size, _ = crops.shape
     order, starts, close = _geometry(size, float(extent_m), int(num_bins), float(scale_m))

@@ -399,6 +399,14 @@ def sight_waypoint(fields, goal, goal_xy, trav, h, w_, origin, cell_m, pose, hor
     return wp
 
 
+def angle_bin(angle: np.ndarray, num_bins: int) -> np.ndarray:
+    """int64: the direction bin of an egocentric angle (rad, 0 = ahead, counter-clockwise), bin 0
+    centred straight ahead."""
+    width = 2 * np.pi / num_bins
+    return np.minimum(np.floor(np.mod(np.asarray(angle) + width / 2, 2 * np.pi) / width).astype(np.int64),
+                      num_bins - 1)
+
+
 def waypoint_bin(wp_xy: np.ndarray, pose: np.ndarray, num_bins: int = 12) -> tuple[np.ndarray, np.ndarray]:
     """Bearing of each waypoint in the robot frame: ``angle`` [N] rad in
     (-pi, pi], CCW positive (to the robot's left), and ``bin`` [N] int64 of
@@ -407,9 +415,7 @@ def waypoint_bin(wp_xy: np.ndarray, pose: np.ndarray, num_bins: int = 12) -> tup
     d = np.asarray(wp_xy, np.float64) - pose[:, :2]
     angle = np.arctan2(d[:, 1], d[:, 0]) - pose[:, 2]
     angle = np.pi - np.mod(np.pi - angle, 2 * np.pi)
-    width = 2 * np.pi / num_bins
-    bins = np.floor(np.mod(angle + width / 2, 2 * np.pi) / width).astype(np.int64)
-    return angle, np.minimum(bins, num_bins - 1)
+    return angle, angle_bin(angle, num_bins)
 
 
 # -- point-to-point and tours -------------------------------------------------

@@ -22,6 +22,7 @@ from mosab.mapping.frontier import frontier_closeness
 from mosab.mapping.palette import Palette
 from mosab.mapping.semantic_map import SemanticMap
 from mosab.sim import geodesic
+from mosab.sim.geodesic import angle_bin
 from mosab.sim.sources import sample_scene_indices
 from mosab.sim.world import World, WorldConfig
 from mosab.task.config import TaskConfig
@@ -403,14 +404,6 @@ def _episode_dict(ep: Episode) -> dict:
 
 
 
-
-
-def angle_bin(angle: np.ndarray, num_bins: int) -> np.ndarray:
-    """int64: the direction bin of an egocentric angle (rad, 0 = ahead, counter-clockwise), bin 0
-    centred straight ahead."""
-    width = 2 * np.pi / num_bins
-    return np.minimum(np.floor(np.mod(np.asarray(angle) + width / 2, 2 * np.pi) / width).astype(np.int64),
-                      num_bins - 1)
 
 
 def build_task(cfg, num_envs: int | None = None, seed: int | None = None) -> SearchTask:
