@@ -42,7 +42,8 @@ def test_multirun_writes_the_report_with_every_arm_and_k(sweep):
             assert (got.seeds == 2).all()
     for label in ("| Ours |", "| Map-only |", "| SGoLAM |", "## Seen apartments", "## Unseen apartments",
                   "Paired comparison", "`head=none` (was waypoint_bins)", "| Method | 1-obj |",
-                  "**Why episodes fail** on unseen apartments", "| Method | Success | Timed out while moving |"):
+                  "**Why episodes fail** on unseen apartments", "| Method | Success | Timed out while moving |",
+                  "## The paper's findings", "| Ours > SGoLAM | seen | Ours − SGoLAM |"):
         assert label in md, label
 
 
@@ -277,3 +278,74 @@ def test_the_protocol_names_the_checkpoint_the_evaluations_took(tmp_path):
     assert run({"eval": {}}, "checkpoint:/r") == best  # a run from before eval.pick
     assert run({"eval": {}}, "checkpoint:/r", saved="eval:\n  pick: latest\n") == last  # the evaluation's own config
     assert run({"shipped": True}, "checkpoint:ours").startswith("the shipped agents")
+
+
+def _study_arm(path, arm: str, seed: int, success_by_k: dict[int, float], per_k: int = 10, block: str = "unseen"):
+    """A hand-made arm's folder with one block: ``per_k`` episodes for each k, all
+    successes for k in ``success_by_k`` mapped to 1.0 (a fraction f: the first f of them)."""
+    (path / ".hydra").mkdir(parents=True)
+    (path / "run.json").write_text(json.dumps({"command": "train", "start_time": f"2024-01-0{seed + 1}"}))
+    (path / ".hydra" / "config.yaml").write_text(f"arm: {arm}\nseed: {seed}\nscenes: {{source: procedural}}\n")
+    ks = [k for k in success_by_k for _ in range(per_k)]
+    success = [float(i < round(success_by_k[k] * per_k)) for k in success_by_k for i in range(per_k)]
+    df = pd.DataFrame({"episode": range(len(ks)), "scene": "procedural-test-0000", "k": ks, "success": success,
+                       "spl": 0.5, "num_found": 1, "steps": 100})
+    (path / "eval" / block).mkdir(parents=True)
+    df.to_csv(path / "eval" / block / "episodes.csv", index=False)
+
+
+def test_the_papers_findings_are_tested_with_verdicts_read_off_the_paired_intervals(tmp_path):
+    runs = tmp_path / "runs"
+    every_k = {k: 1.0 for k in range(1, 7)}
+    for seed in (0, 1):
+        _study_arm(runs / f"ours{seed}", "ours", seed, every_k)
+        _study_arm(runs / f"mo{seed}", "map_only", seed, {k: float(k <= 3) for k in range(1, 7)})
+        _study_arm(runs / f"ng{seed}", "no_grad_flow", seed, {k: 0.0 for k in range(1, 7)})
+    _study_arm(runs / "sg", "sgolam", 0, {k: float(k < 6) for k in range(1, 7)})
+    md = build([runs], tmp_path / "out", name="t", resamples=100, paired_resamples=500).read_text()
+    table = pd.read_csv(tmp_path / "out" / "findings.csv").set_index(["claim", "a", "b"], drop=False)
+    assert table.loc[("ranking", "ours", "sgolam"), "d"].item() == pytest.approx(1 / 6, abs=1e-5)  # csv: 6 digits
+    assert table.loc[("ranking", "sgolam", "map_only"), "d"].item() == pytest.approx(1 / 3, abs=1e-5)
+    fall = table[table.claim == "falls_with_k"].iloc[0]
+    assert (fall.d, fall.low, fall.high) == pytest.approx((1.0, 1.0, 1.0)) and fall.k_groups == "k = 1-3 minus k = 4-6"
+    assert table[table.claim == "holds_with_k"].iloc[0].d == pytest.approx(1.0)
+    assert table[table.claim == "gradient_flow"].iloc[0].d == pytest.approx(1.0)
+    assert set(table.verdict) == {"holds"}
+    assert "## The paper's findings" in md and "| Ours > SGoLAM | unseen | Ours − SGoLAM | +16.7 |" in md
+    assert "| No gradient flow |" in md and "the ranking without Goal prediction" in md
+
+
+def test_findings_a_study_cannot_test_are_named_with_what_they_need(tmp_path):
+    runs = tmp_path / "runs"
+    _study_arm(runs / "ours", "ours", 0, {2: 0.2})  # one k: no fall with k to measure
+    _study_arm(runs / "sg", "sgolam", 0, {2: 0.9})
+    _study_arm(runs / "mo", "map_only", 0, {2: 0.5})
+    md = build([runs], tmp_path / "out", name="t", resamples=100, paired_resamples=500).read_text()
+    assert "| Ours > SGoLAM | unseen | Ours − SGoLAM | -70.0 | [" in md and "| reversed |" in md
+    assert "Map-only's fall with k (needs a block with more than one k)" in md
+    assert "the gradient flow (needs No gradient flow)" in md
+    table = pd.read_csv(tmp_path / "out" / "findings.csv")
+    assert list(table.claim) == ["ranking", "ranking"]
+
+
+def test_a_study_of_other_arms_has_no_findings_section(tmp_path):
+    _study_arm(tmp_path / "runs" / "a", "small_encoder", 0, {1: 0.5, 3: 0.2})
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    assert "## The paper's findings" not in md and pd.read_csv(tmp_path / "out" / "findings.csv").empty
+
+
+def test_verdicts_and_the_paired_fall():
+    from mosab.report.findings import k_groups, verdict
+    from mosab.report.stats import paired_drop
+
+    assert [verdict(*x) for x in [(0.2, 0.1, 0.3), (0.1, -0.1, 0.3), (-0.1, -0.3, 0.1), (-0.2, -0.3, -0.1)]] == \
+        ["holds", "not shown", "does not hold", "reversed"]
+    low, high = k_groups(np.array([1, 2, 3, 1, 2, 3]))
+    assert low.tolist() == [True, False, False, True, False, False] and high.tolist() == [False, False, True] * 2
+    assert k_groups(np.array([2, 2])) is None
+    a = np.array([[1, 0, 0, 1, 0, 0], [1, 1, 0, 1, 1, 0]], float)  # falls by 1.0 (seed 0) and 1.0 (seed 1)
+    assert paired_drop(a, None, low, high, resamples=200) == pytest.approx((1.0, 1.0, 1.0))
+    diff, lo, hi = paired_drop(a, a, low, high, resamples=200)
+    assert diff == 0 and lo <= 0 <= hi
+    with pytest.raises(ValueError):
+        paired_drop(a, None, low, np.zeros(6, bool))

@@ -3,7 +3,7 @@ report from its run folders alone (CSV/JSON/YAML; nothing is re-run).
 
 Writes ``<out>/<name>/report.md`` (GitHub-renderable, relative image links),
 ``summary.csv`` (every number of the tables), ``paired.csv``, ``outcomes.csv``
-(why episodes fail) and the PNGs.
+(why episodes fail), ``findings.csv`` (the paper's claims tested) and the PNGs.
 Several folders combine into one report (baselines evaluated once, learned arms
 later); an (arm, seed) present twice keeps its newest run.  Failed sweep jobs
 (``failed.json``) are listed with their errors under "Failed runs", not tabled.
@@ -17,6 +17,7 @@ import pandas as pd
 from mosab import io
 from mosab.errors import ConfigError
 from mosab.report import plots
+from mosab.report.findings import findings_table, markdown_findings
 from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs, load_run
 from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, TURNING_W, driving_table,
                                  markdown_driving, markdown_outcomes, markdown_paired, markdown_table, outcome_table,
@@ -28,7 +29,7 @@ RECORDS_DIR = "runs"
 
 #: display names and the paper's row order; other arms follow, sorted
 LABELS = {"random": "Random", "map_only": "Map-only", "goal_prediction": "Goal prediction", "sgolam": "SGoLAM",
-          "ours": "Ours"}
+          "no_grad_flow": "No gradient flow", "ours": "Ours"}
 LAST = {"oracle": "Oracle (ground truth)"}
 #: config keys that differ between runs of one arm by design, or say nothing about how it trained
 RUN_KEYS = ("seed", "arm", "command", "what", "checkpoint", "report")  # report: how a study is written up
@@ -53,10 +54,12 @@ def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours
     paired = paired_rows(arms, reference, blocks, paired_resamples, seed)
     outcomes = outcome_table(arms, blocks)
     driving = driving_table(arms, blocks)
+    findings = findings_table(arms, blocks, paired_resamples, seed)
     io.atomic_write(out_dir / "summary.csv", lambda p: summary.to_csv(p, index=False, float_format="%.6g"))
     io.atomic_write(out_dir / "paired.csv", lambda p: paired.to_csv(p, index=False, float_format="%.6g"))
     io.atomic_write(out_dir / "outcomes.csv", lambda p: outcomes.to_csv(p, index=False, float_format="%.6g"))
     io.atomic_write(out_dir / "driving.csv", lambda p: driving.to_csv(p, index=False, float_format="%.6g"))
+    io.atomic_write(out_dir / "findings.csv", lambda p: findings.to_csv(p, index=False, float_format="%.6g"))
     images = {
         "curves": plots.learning_curves(arms, labels, out_dir / "learning_curves.png"),
         "by_k": plots.success_by_k(summary, labels, blocks, out_dir / "success_by_k.png") if blocks else None,
@@ -66,7 +69,7 @@ def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours
             trajectories) if blocks else None,
     }
     text = render(name, arms, labels, blocks, summary, paired, reference, images, out_dir, note, outcomes,
-                  failed, driving)
+                  failed, driving, findings)
     return io.write_text(out_dir / "report.md", text)
 
 
@@ -91,7 +94,7 @@ def arm_labels(arms: dict) -> dict[str, str]:
 
 def render(name, arms, labels, blocks, summary, paired, reference, images, out_dir: Path, note: str,
            outcomes: pd.DataFrame | None = None, failed: list[FailedRun] = (),
-           driving: pd.DataFrame | None = None) -> str:
+           driving: pd.DataFrame | None = None, findings: pd.DataFrame | None = None) -> str:
     runs = [r for rs in arms.values() for r in rs]
     lines = [f"# mosab report: {name}", ""]
     if note:
@@ -128,6 +131,8 @@ def render(name, arms, labels, blocks, summary, paired, reference, images, out_d
         if drive:
             lines += [f"**How the robots drive** on {block} apartments (mean over episodes, then over seeds; "
                       "speed = path length over the episode's duration):", "", drive, ""]
+    if findings is not None:
+        lines += markdown_findings(findings, arms, {**LABELS, **labels})  # absent arms named too
     lines += ["## Figures", ""]
     captions = {"curves": "Learning curves", "by_k": "Success by number of objects (95% CI over seeds)",
                 "trajectories": "The same unseen episodes, side by side (final semantic maps; first seed)"}
@@ -139,7 +144,8 @@ def render(name, arms, labels, blocks, summary, paired, reference, images, out_d
     lines += ["## Files", "", "`summary.csv` holds every number of the tables (arm, block, metric, k, mean, ci_low, "
               "ci_high, seeds, episodes); `paired.csv` the paired comparisons; `outcomes.csv` why episodes fail "
               "(arm, block, outcome, mean, seeds); `driving.csv` how the robots drive (arm, block, metric, mean, "
-              "seeds). Regenerate with "
+              "seeds); `findings.csv` the paper's claims tested (block, claim, a, b, d, low, high, verdict, "
+              "episodes, k_groups). Regenerate with "
               f"`mosab report <run folders> name={name}`.", ""]
     return "\n".join(lines)
 

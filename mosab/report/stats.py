@@ -1,5 +1,6 @@
 """Statistics over seeds: bootstrap confidence intervals of a mean over seeds,
-and paired differences between arms on the same episodes.
+and paired differences between arms on the same episodes (of their means, or
+of how they fall from one group of episodes to another).
 
 Seeds, not episodes, are the unit of a learned method's variance (Agarwal et
 al., "Deep RL at the edge of the statistical precipice"), so the tables'
@@ -45,6 +46,34 @@ def paired_difference(a: np.ndarray, b: np.ndarray, resamples: int = 10_000, lev
     boots = ((per_a - per_b) * we).sum(1)
     lo, hi = np.quantile(boots, [(1 - level) / 2, 1 - (1 - level) / 2])
     return float(diff), float(lo), float(hi)
+
+
+def paired_drop(a: np.ndarray, b: np.ndarray | None, low: np.ndarray, high: np.ndarray, resamples: int = 10_000,
+                level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """How much arm A falls from the ``low`` episodes to the ``high`` ones (mean over
+    the first minus mean over the second; e.g. few objects against many), minus the
+    same fall of arm B on the same episodes (``b`` None: A's fall alone), with the
+    two-level bootstrap of :func:`paired_difference`; the episodes are resampled
+    within each group, so both keep their size."""
+    a = np.atleast_2d(np.asarray(a, float))
+    b = np.zeros((1, a.shape[1])) if b is None else np.atleast_2d(np.asarray(b, float))
+    low, high = np.asarray(low, bool), np.asarray(high, bool)
+    if a.shape[1] != b.shape[1] or low.shape != (a.shape[1],) or high.shape != low.shape:
+        raise ValueError(f"paired arms and groups need the same episodes, got {a.shape[1]}, {b.shape[1]}, "
+                         f"{low.shape} and {high.shape}")
+    if not low.any() or not high.any():
+        raise ValueError("both groups need at least one episode")
+    rng = np.random.default_rng(seed)
+    point = a.mean(0) - b.mean(0)
+    per = _weights(rng, a.shape[0], resamples) @ a - _weights(rng, b.shape[0], resamples) @ b  # [R, E]
+
+    def group_mean(mask: np.ndarray) -> np.ndarray:
+        idx = np.flatnonzero(mask)
+        return (per[:, idx] * _weights(rng, len(idx), resamples)).sum(1)
+
+    boots = group_mean(low) - group_mean(high)
+    lo, hi = np.quantile(boots, [(1 - level) / 2, 1 - (1 - level) / 2])
+    return float(point[low].mean() - point[high].mean()), float(lo), float(hi)
 
 
 def _weights(rng, n: int, resamples: int) -> np.ndarray:
