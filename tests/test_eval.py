@@ -221,3 +221,27 @@ def test_episode_rows_tell_a_prediction_that_turns_with_the_robot_from_one_that_
     assert (fixed.label_world_circvar < 0.05).all()
     blind = run_episodes(_Constant([0.0, 1.0]), task, episodes)  # no predictions (SGoLAM, the oracle): NaN
     assert blind.pred_world_circvar.isna().all() and blind.label_world_circvar.isna().all()
+
+
+def test_a_learned_agents_episodes_do_not_depend_on_the_batch_or_the_slot_they_run_in():
+    """An episode dealt to a slot that ran another one starts as in a fresh slot (its
+    first crops draw no leftover prediction), so the rows of a learned agent are the same
+    with 2 envs (3 of the 5 episodes in reused slots) as with 5."""
+    from omegaconf import open_dict
+
+    from mosab.agents import checkpoint_io
+    from mosab.agents.learned import LearnedAgent
+    from mosab.precision import eval_bf16
+    from mosab.task.core import build_task
+
+    st = checkpoint_io.load(checkpoint_io.resolve("ours"))
+    cfg = checkpoint_io.config(st)
+    with open_dict(cfg):
+        cfg.task.max_steps = 40
+    rows = []
+    for n in (2, 5):
+        task = build_task(cfg, num_envs=n)
+        agent = LearnedAgent(checkpoint_io.load_model(st, task), bf16=eval_bf16("auto", cfg.train.bf16))
+        rows.append(run_episodes(agent, task, episode_set(task.world.scenes, task.task_cfg, 1, seed=1000)[:5]))
+    assert len(rows[0]) == 5 and rows[0]["path_length"].gt(0).all()
+    pd.testing.assert_frame_equal(rows[0].drop(columns="time_s"), rows[1].drop(columns="time_s"))

@@ -68,6 +68,25 @@ def test_sampled_targets_respect_distances_and_k():
     assert episode_set(src, cfg, 2, seed=5) == episode_set(src, cfg, 2, seed=5)
 
 
+def test_an_episode_starts_the_same_in_a_fresh_slot_and_in_one_that_ran_another_episode():
+    scene = room()
+    ep = sample_episode(scene, 0, TaskConfig(k_max=2), np.random.default_rng(3))
+    other = sample_episode(scene, 0, TaskConfig(k_max=2), np.random.default_rng(4))
+    fresh, reused = task_in(scene, ep), task_in(scene, other)
+    rng = np.random.default_rng(0)
+    for _ in range(30):  # the previous episode ends with a prediction drawn in its crops
+        reused.step(rng.uniform(-1, 1, (1, 2)), rng.dirichlet(np.ones(reused.num_bins), 1).astype(np.float32))
+    reused.reset(np.array([0]), [ep])
+    for _ in range(3):
+        a, b = fresh.observe(), reused.observe()
+        for key in a:
+            assert np.array_equal(a[key], b[key]), key
+        pred = rng.dirichlet(np.ones(fresh.num_bins), 1).astype(np.float32)
+        action = rng.uniform(-1, 1, (1, 2))
+        fresh.step(action, pred)
+        reused.step(action, pred)
+
+
 def test_reference_habit_places_all_categories():
     src = ProceduralSource("train", num_scenes=1)
     ep = sample_episode(src[0], 0, TaskConfig(all_categories_present=True, fixed_k=2), np.random.default_rng(0))

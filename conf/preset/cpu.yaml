@@ -4,7 +4,8 @@
 # on CPU), NatureCNN on both maps, 4096 samples per update in minibatches of 512,
 # from 64 envs x 64 steps: against 16 x 256 the same runs learnt faster per env step
 # and trained ~1.25x faster (docs/learning.md, "envs64"). Evaluations keep a
-# 16-env batch, so that their numbers stay those of every earlier run.
+# 16-env batch: an episode's result does not depend on it, and on a 60-120-episode
+# set a larger batch waits longer for its last episodes (README "Speed").
 # Training episodes follow the CPU prototype that learned (shared/docs/prototype-notes.md):
 # 1-3 targets, 1000-step limit, action std 0.37 at start and no entropy bonus.
 # Evaluate on the paper's protocol with `mosab eval ... task.k_max=6 task.max_steps=3500`.

@@ -144,6 +144,8 @@ class SearchTask:
             self._start(int(e), ep)
         w.reset_poses(env_ids, np.array([ep.start for ep in episodes]))
         self.history.reset(env_ids, w.pose[env_ids, :2])
+        if self._prediction is not None:  # a new episode's first crops draw no prediction, as a fresh task's do
+            self._prediction[env_ids] = 0.0
         if self.episode_mode is not None:
             self.pred_episode[env_ids] = self.episode_mode(len(env_ids))
         self.steps[env_ids] = 0
@@ -264,7 +266,7 @@ class SearchTask:
             keep = np.exp(-1.0 / (self.inputs.direction_filter_s * w.config.robot.control_hz))
             self.direction_world = (keep * self.direction_world + (1 - keep) * rotate_bins(
                 np.asarray(prediction, np.float32), yaw_acted)).astype(np.float32)
-        self._prediction = None if prediction is None else np.asarray(prediction, np.float32)
+        self._prediction = None if prediction is None else np.array(prediction, np.float32)  # a copy: reset zeroes rows
         self.prev_action = actions.astype(np.float32)
         terminated = (~self.wanted.any(1)) | (w.collision_count > c.max_collisions)
         truncated = ~terminated & (self.steps >= c.max_steps)
