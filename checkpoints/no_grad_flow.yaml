@@ -30,11 +30,16 @@ model:
     name: diffdrive_gaussian
     log_std_init: -1.0
     reverse: false
+    linear_init: 0.6
   fusion: late
   hidden: 64
   map_proj: 32
   critic_map_grad: true
   init: null
+  mapped_direction: false
+  direction_filter_s: 0.0
+  history_frame: made
+  frontier_hint: false
 curriculum:
   name: paper
   start: 0.16
@@ -50,10 +55,12 @@ eval:
   episodes_per_scene: 75
   k: null
   seed: 1000
-  num_envs: null
+  num_envs: 16
   pick: latest
   stochastic: false
+  bf16: auto
   ground_truth_direction: false
+  mapped_direction: false
   action_scale: 1.0
   inflate_m: 0.0
   temperature: 1.0
@@ -75,7 +82,7 @@ what: null
 checkpoint: null
 shipped: false
 world:
-  num_envs: 16
+  num_envs: 64
   cell_m: 0.033
   max_goals: 6
   goal_radius_m: 0.15
@@ -114,6 +121,7 @@ task:
   reward_distance_weight: 1.0
   reward_distance: signed
   reward_collision: -0.1
+  reward_explore: 0.0
   max_collisions: 600
   max_steps: 1000
   history: 16
@@ -128,8 +136,9 @@ obs:
   palette: {}
 train:
   total_steps: 1998848
-  num_envs: 16
-  rollout_steps: 256
+  task: {}
+  num_envs: 64
+  rollout_steps: 64
   minibatch: 512
   epochs: 4
   lr: 0.0003
@@ -143,7 +152,8 @@ train:
   reward_scale: 1.0
   head_mirror: false
   head_replay: 0
-  bf16: true
+  head_labels: rollout
+  bf16: auto
   channels_last: true
   fused_adam: true
   threads: 1
@@ -164,6 +174,9 @@ bench:
   updates: 3
   side_by_side: true
   sb3_vec: auto
+  adaptation:
+    lr: null
+    head_weight: null
   predictor:
     behaviour: sgolam
     action_noise: 0.0
@@ -190,6 +203,7 @@ report:
   paired_resamples: 2000
   seed: 0
   trajectories: 4
+  records: false
 export:
   format: torch_export
   out: null
