@@ -124,8 +124,9 @@ def markdown_findings(table: pd.DataFrame, arms: dict[str, list[RunRecord]], lab
     for claim, need in CLAIMS.items():
         absent = [name(a) for a in need if a not in arms]
         if claim not in tested:
-            gaps.append(f"{CLAIM_TITLES[claim]} (needs {', '.join(absent)})" if absent
-                        else f"{CLAIM_TITLES[claim]} (needs a block with more than one k)")
+            why = (", ".join(absent) if absent else "a block with more than one k" if claim.endswith("_with_k")
+                   else "its arms evaluated on the same episodes")
+            gaps.append(f"{CLAIM_TITLES[claim]} (needs {why})")
         elif absent:
             gaps.append(f"{CLAIM_TITLES[claim]} without {', '.join(absent)}")
     if gaps:
