@@ -76,9 +76,10 @@ def findings_table(arms: dict[str, list[RunRecord]], blocks: list[str], resample
         ranked = [a for a in PAPER_RANKING if a in m]
         for better, worse in zip(ranked, ranked[1:]):
             add("ranking", better, worse, paired_difference(m[better], m[worse], resamples, seed=seed))
-        groups = k_groups(keys["k"].to_numpy())
+        ks = keys["k"].to_numpy()
+        groups = k_groups(ks)
         if groups is not None and "map_only" in m:
-            k = _k_text(keys["k"].to_numpy(), *groups)
+            k = _k_text(ks, *groups)
             add("falls_with_k", "map_only", "", paired_drop(m["map_only"], None, *groups, resamples, seed=seed), k)
             if "ours" in m:
                 add("holds_with_k", "map_only", "ours",

@@ -220,7 +220,7 @@ class SearchTask:
         if "best" not in st:  # a state saved before the new_best reward existed
             self.best[:] = self._closest_remaining()
         pred = st.get("prediction")
-        self._prediction = None if pred is None else np.asarray(pred, np.float32)
+        self._prediction = None if pred is None else np.array(pred, np.float32)  # its own: reset zeroes rows
         self.rng.bit_generator.state = st["rng"]
         self._update_labels()
 
