@@ -22,6 +22,16 @@ def block_config(block_dir: Path) -> dict:
     return (yaml.safe_load(saved.read_text()) or {}) if saved.is_file() else {}
 
 
+def training_s(metrics, up_to_env_steps: int | None = None) -> float | None:
+    """Seconds of collection + updates in a run's ``metrics.csv`` (a DataFrame), over every
+    sitting of a resumed run, periodic evaluations left out; None without those columns."""
+    if metrics is None or not {"time_collect_s", "time_update_s"} <= set(metrics.columns):
+        return None
+    if up_to_env_steps is not None:
+        metrics = metrics[metrics["env_steps"] <= up_to_env_steps]
+    return float((metrics["time_collect_s"] + metrics["time_update_s"]).sum())
+
+
 def k_span(ks) -> str | None:
     """``"1-3"`` for the numbers of targets 1, 2, 3; ``"4"`` for one; None for none."""
     ks = sorted(int(k) for k in ks)

@@ -21,7 +21,7 @@ import torch
 from omegaconf import OmegaConf
 
 from mosab import io
-from mosab.run_folder import block_config, k_span
+from mosab.run_folder import block_config, k_span, training_s
 
 
 def ship(src: Path, ck_path: Path, st: dict, arm: str, name: str | None, out: str | None) -> dict:
@@ -62,9 +62,8 @@ def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:
     if metrics.is_file():  # the training's own time (collection + updates), without periodic evaluations
         import pandas as pd
 
-        m = pd.read_csv(metrics)
-        m = m[m["env_steps"] <= (facts["env_steps"] or m["env_steps"].max())]
-        facts["train_wall_h"] = round(float((m["time_collect_s"] + m["time_update_s"]).sum()) / 3600, 2)
+        seconds = training_s(pd.read_csv(metrics), facts["env_steps"])
+        facts["train_wall_h"] = None if seconds is None else round(seconds / 3600, 2)
     facts["eval"] = {}
     for summary in sorted(run_dir.glob("eval/*/summary.json")):
         s = _json(summary)

@@ -280,6 +280,21 @@ def test_the_protocol_names_the_checkpoint_the_evaluations_took(tmp_path):
     assert run({"shipped": True}, "checkpoint:ours").startswith("the shipped agents")
 
 
+def test_the_protocol_names_each_blocks_scenes_where_they_differ_from_trainings(tmp_path):
+    from mosab.report.build import _protocol
+    from mosab.report.runs import RunRecord
+
+    def scenes_line(summaries):
+        r = RunRecord(tmp_path, "ours", 0, {"scenes": {"source": "procedural"}}, {}, None, None,
+                      eval_summaries=summaries)
+        return next(line for line in _protocol({"ours": [r]}, list(summaries), "ours") if "Scenes:" in line)
+
+    same = {"seen": {"source": "procedural", "split": "train"}, "unseen": {"source": "procedural", "split": "test"}}
+    assert scenes_line(same) == "- Scenes: `procedural`; seen = split `train`; unseen = split `test`."
+    mixed = {"seen": {"source": "igibson", "split": "train"}, "unseen": {"source": "procedural", "split": "test"}}
+    assert scenes_line(mixed) == "- Scenes: seen = `igibson` split `train`; unseen = `procedural` split `test`."
+
+
 def _study_arm(path, arm: str, seed: int, success_by_k: dict[int, float], per_k: int = 10, block: str = "unseen"):
     """A hand-made arm's folder with one block: ``per_k`` episodes for each k, all
     successes for k in ``success_by_k`` mapped to 1.0 (a fraction f: the first f of them)."""

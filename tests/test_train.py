@@ -308,8 +308,12 @@ def test_checkpoint_round_trip_and_resume(tmp_path):
     assert fresh.env_steps == 256 and fresh.curriculum.probability() == tr.curriculum.probability()
     # a longer run in the same folder resumes from the checkpoint instead of restarting
     more = trainer(tmp_path, "train.eval_every=0", "train.total_steps=512", "train.checkpoint_every=1")
-    assert more.train()["env_steps"] == 512
+    summary = more.train()
+    assert summary["env_steps"] == 512
     assert len(more.metrics.rows) == 4
+    # its wall time counts the first sitting too (up to the checkpoint it resumed from)
+    assert st["counters"]["wall_s"] > 0 and more.wall_s_before == st["counters"]["wall_s"]
+    assert summary["wall_s"] >= round(st["counters"]["wall_s"], 1)
 
 
 def test_mismatched_checkpoint_names_the_keys(tmp_path):

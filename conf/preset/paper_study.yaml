@@ -18,6 +18,11 @@ eval:
   task: {k_max: 6, max_steps: 3500}
   episodes_per_scene: 75
   num_scenes: 8
+  # 600 episodes a block: 64 envs at once cost less per step than 16 (1.11x on 200
+  # episodes, README "Speed") and the tail of the longest episodes is short beside it.
+  # Learned agents give the same episodes at any batch size; SGoLAM, the oracle and
+  # random draw their random actions from one stream for the batch.
+  num_envs: 64
 report:
   name: paper-study
   note: "The paper's study on 2 CPU cores: CPU preset, 2M env steps per learned run; the paper's protocol (k = 1-6, 3,500 steps, 75 episodes per scene) on the 8 iGibson training plans (seen) and 8 procedural test apartments (unseen)."

@@ -22,7 +22,7 @@ from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_ru
 from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, TURNING_W, driving_table,
                                  markdown_driving, markdown_outcomes, markdown_paired, markdown_table, outcome_table,
                                  paired_rows, summary_table)
-from mosab.run_folder import EVAL_DIR, block_config, copy_record, k_span
+from mosab.run_folder import EVAL_DIR, block_config, copy_record, k_span, training_s
 
 #: ``<report>/runs/<arm>_s<seed>/``: the report's copy of its runs (``report.records``)
 RECORDS_DIR = "runs"
@@ -183,9 +183,15 @@ def _protocol(arms, blocks, reference) -> list[str]:
         out.append(f"- Scenes: `{source}`. No evaluation blocks in these runs (`eval.after_train=false` or "
                    "unfinished runs): training curves only.")
     else:
-        split = lambda b: r.eval_summaries.get(b, {}).get("split") or splits.get(b, b)  # noqa: E731
-        sampled = [b for b in blocks if r.eval_summaries.get(b, {}).get("stochastic")]
-        out.append(f"- Scenes: `{source}`; " + "; ".join(f"{b} = split `{split(b)}`" for b in blocks) + "."
+        summary = lambda b: r.eval_summaries.get(b, {})  # noqa: E731
+        split = lambda b: summary(b).get("split") or splits.get(b, b)  # noqa: E731
+        # a block may read other scenes than training did (seen = the iGibson plans of a procedural run)
+        sources = {b: summary(b).get("source") or source for b in blocks}
+        sampled = [b for b in blocks if summary(b).get("stochastic")]
+        scenes = (f"`{source}`; " + "; ".join(f"{b} = split `{split(b)}`" for b in blocks)
+                  if set(sources.values()) == {source} else
+                  "; ".join(f"{b} = `{sources[b]}` split `{split(b)}`" for b in blocks))
+        out.append(f"- Scenes: {scenes}."
                    + (f" Learned agents sample their actions in {', '.join(sampled)}." if sampled else ""))
     eps = {b: len(r.evals[b]) for b in blocks if b in r.evals}
     if eps:
@@ -289,16 +295,20 @@ def _short(v) -> str:
 
 
 def _metadata(arms, labels) -> list[str]:
-    out = ["## Runs", "", "| Method | seed | git revision | env steps | wall time (min) | device | host | "
-           "torch | folder |", "|---|---:|---|---:|---:|---|---|---|---|"]
+    out = ["## Runs", "", "Training: the minutes of collection and updates in the run's `metrics.csv` (every "
+           "sitting of a resumed run; periodic evaluations left out); evaluation: the minutes of the evaluation "
+           "blocks above.", "",
+           "| Method | seed | git revision | env steps | training (min) | evaluation (min) | device | host | "
+           "torch | folder |", "|---|---:|---|---:|---:|---:|---|---|---|---|"]
     for arm in labels:
         for r in arms[arm]:
             git = r.info.get("git") or {}
             rev = (git.get("commit", "")[:10] + ("+dirty" if git.get("dirty") else "")) or "–"
             steps = (r.train or {}).get("env_steps", "–")
-            wall = (r.train or {}).get("wall_s", 0) + sum(s.get("wall_s", 0) for s in r.eval_summaries.values())
+            training = "–" if (t := training_s(r.metrics)) is None else f"{t / 60:.1f}"
+            evaluation = sum(s.get("wall_s", 0) for s in r.eval_summaries.values()) / 60
             steps = f"{steps:,}" if isinstance(steps, int) else steps
-            out.append(f"| {labels[arm]} | {r.seed} | {rev} | {steps} | {wall / 60:.1f} | "
+            out.append(f"| {labels[arm]} | {r.seed} | {rev} | {steps} | {training} | {evaluation:.1f} | "
                        f"{r.config.get('device', 'cpu')} ({r.info.get('cpu_count', '?')} CPUs) | "
                        f"{r.info.get('hostname', '?')} | {r.info.get('versions', {}).get('torch', '?')} | "
                        f"`{r.path.name}` |")

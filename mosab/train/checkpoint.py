@@ -34,7 +34,7 @@ def state(trainer) -> dict:
         "rng": {"python": _py_state(), "numpy": _np_state(), "torch": torch.get_rng_state()},
         "env": _tensors(task.state_dict()),
         "counters": {"env_steps": trainer.env_steps, "updates": trainer.updates,
-                     "best_score": float(trainer.best_score)},
+                     "best_score": float(trainer.best_score), "wall_s": trainer.wall_s()},
         "logs": {"metrics": len(trainer.metrics.rows), "episodes": len(trainer.episodes.rows)},
         "config": OmegaConf.to_yaml(trainer.cfg, resolve=True),
     }
@@ -110,6 +110,7 @@ def restore(trainer, st: dict) -> None:
     torch.set_rng_state(rng["torch"])
     c = st["counters"]
     trainer.env_steps, trainer.updates, trainer.best_score = c["env_steps"], c["updates"], c["best_score"]
+    trainer.wall_s_before = c.get("wall_s", 0.0)  # earlier sittings (absent from checkpoints before it was kept)
     trainer.curriculum.env_steps = trainer.env_steps
     trainer.metrics.load()
     trainer.metrics.truncate(st["logs"]["metrics"])

@@ -108,6 +108,8 @@ class Trainer:
         self.head_finished = self._head_finished(str(t.get("head_labels", "rollout")))
         self.env_steps, self.updates = 0, 0
         self.best_score = -math.inf
+        # training wall time: earlier sittings (a resumed run's checkpoint) plus this one's
+        self.wall_s_before, self._sitting_start = 0.0, time.perf_counter()
         self.metrics = CsvLog(run_dir / "metrics.csv")
         self.episodes = CsvLog(run_dir / "episodes.csv")
         self._td = None
@@ -294,7 +296,7 @@ class Trainer:
             raise ConfigError(f"train.total_steps={total} is below one rollout ({per_update} env steps)")
         checkpoint.maybe_resume(self)
         progress = Progress(total, str(t.progress), start=self.env_steps, label=str(self.cfg.arm))
-        start = time.perf_counter()
+        self._sitting_start = time.perf_counter()
         with _SignalFlag(signal.SIGTERM, signal.SIGUSR2) as stop:  # SLURM preemption; submitit's time-limit warning
             while self.env_steps + per_update <= total:
                 t0 = time.perf_counter()
@@ -326,10 +328,14 @@ class Trainer:
                     raise Stopped(f"{stop.name}: stopped after update {self.updates} ({self.env_steps} env steps) "
                                   f"with a checkpoint; continue with `mosab resume {self.run_dir}`")
         progress.close()
-        summary = {"env_steps": self.env_steps, "updates": self.updates, "wall_s": round(time.perf_counter() - start, 1),
+        summary = {"env_steps": self.env_steps, "updates": self.updates, "wall_s": round(self.wall_s(), 1),
                    "best_eval_success": None if self.best_score == -math.inf else self.best_score}
         io.write_json(self.run_dir / "train_summary.json", summary)
         return summary
+
+    def wall_s(self) -> float:
+        """Seconds of training so far, over every sitting of the run (each up to its last checkpoint)."""
+        return self.wall_s_before + time.perf_counter() - self._sitting_start
 
     def _check_finite(self) -> None:
         """Stop at the first non-finite parameter or BatchNorm statistic, naming it."""

@@ -1,0 +1,11 @@
+- command=eval
+- checkpoint=/work/runs/mo2m_s0
+- scenes=igibson
+- scenes.split=train
+- eval.num_envs=64
+- task.k_max=6
+- task.max_steps=3500
+- eval.episodes_per_scene=75
+- eval.num_scenes=8
+- train.threads=1
+- train.progress=false

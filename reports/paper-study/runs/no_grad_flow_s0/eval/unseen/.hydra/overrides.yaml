@@ -1,0 +1,10 @@
+- command=eval
+- checkpoint=/work/runs/ng2m_s0
+- scenes.split=test
+- eval.num_envs=64
+- task.k_max=6
+- task.max_steps=3500
+- eval.episodes_per_scene=75
+- eval.num_scenes=8
+- train.threads=1
+- train.progress=false
