@@ -200,6 +200,48 @@ def train_update(trainer) -> float:
     return time.perf_counter() - t0
 
 
+def count_flops(fn) -> int:
+    """FLOPs of the convolutions and matmuls ``fn()`` runs (forward and backward), with
+    the formulas of torch's FlopCounterMode, whose module tracker cannot hash
+    TensorDictModules."""
+    from torch.utils._python_dispatch import TorchDispatchMode
+    from torch.utils.flop_counter import flop_registry
+
+    class Count(TorchDispatchMode):
+        total = 0
+
+        def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+            out = func(*args, **(kwargs or {}))
+            formula = flop_registry.get(func._overloadpacket)
+            if formula is not None:
+                self.total += formula(*args, **(kwargs or {}), out_val=out)
+            return out
+
+    with Count() as count:
+        fn()
+    return count.total
+
+
+def update_gflop(trainer) -> float:
+    """GFLOP of one full PPO update (every minibatch's forward and backward) on a fresh
+    batch: with the update's seconds, the rate its arithmetic runs at."""
+    trainer.modules.eval()
+    batch = trainer.collect()
+    trainer.advantages(batch)
+    trainer.modules.train()
+    return count_flops(lambda: trainer.update(batch)) / 1e9
+
+
+def matmul_gflop_per_s(bf16: bool, size: int = 1024, repeats: int = 5) -> float:
+    """GFLOP/s of a square matmul in the update's precision on the current torch threads:
+    what the cores reach on the kernel that suits them best (the ceiling the update is read against)."""
+    import torch
+
+    a, b = (torch.randn(size, size, dtype=torch.bfloat16 if bf16 else torch.float32) for _ in range(2))
+    a @ b  # warm-up: oneDNN picks and caches its kernel
+    return 2 * size**3 / _median_time(lambda: a @ b, repeats) / 1e9
+
+
 def time_train_updates(trainer, updates: int) -> tuple[float, float]:
     """(wall seconds, seconds in the update phase) of ``updates`` full updates; the
     trainer's env and forward timers count from zero over the same window."""
@@ -228,6 +270,8 @@ def bench_train(cfg) -> dict:
         train_update(trainer)  # warm-up
         wall, t_update = time_train_updates(trainer, updates)
         timers, trainer_bf16 = dict(trainer.timers), trainer.bf16
+        gflop = update_gflop(trainer)  # after the timing: the counter slows what it counts
+        peak = matmul_gflop_per_s(trainer_bf16)
         del trainer  # its envs and batch buffers must not sit in memory beside the two processes below
     steps = per_update * updates
     out = {"what": "train", "num_envs": num_envs,
@@ -240,6 +284,11 @@ def bench_train(cfg) -> dict:
            "share_env": round(timers["env"] / wall, 3),
            "share_forward": round(timers["forward"] / wall, 3),
            "share_update": round(t_update / wall, 3),
+           # why the update costs what it does: its arithmetic, and the rate it reaches
+           # against a matmul's in the same precision on the same threads
+           "update_s": round(t_update / updates, 3), "update_gflop": round(gflop, 1),
+           "update_gflop_per_s": round(gflop * updates / t_update, 1),
+           "matmul_gflop_per_s": round(peak, 1),
            "hours_per_4_5M_steps": round(4.5e6 / (steps / wall) / 3600, 2),
            "aggregate_env_steps_per_s": None, "side_by_side_env_steps_per_s": None}
     if bool(cfg.bench.side_by_side):

@@ -68,18 +68,24 @@ def bench_sb3(cfg) -> dict:
         if bool(t.channels_last):  # after SB3's orthogonal init, which cannot view channels_last weights
             model.policy.features_extractor.encoder.to(memory_format=torch.channels_last)
         set_threads(threads)  # the Trainer set them too; SB3 never changes them
+        sb3_update_s = _time_sb3_updates(model)
         train_update(trainer)  # warm-ups, not timed
         model.learn(per_update)
-        mosab_sps, sb3_sps = [], []
+        mosab_sps, sb3_sps, mosab_update, sb3_update, ceilings = [], [], [], [], []
         try:
             for i in range(pairs):
-                wall, _ = time_train_updates(trainer, updates)
+                wall, t_update = time_train_updates(trainer, updates)
                 mosab_sps.append(per_update * updates / wall)
-                t0 = time.perf_counter()
+                mosab_update.append(t_update / wall)
+                sb3_update_s[0], t0 = 0.0, time.perf_counter()
                 model.learn(per_update * updates, reset_num_timesteps=False)  # exactly `updates` rollouts + trainings
-                sb3_sps.append(per_update * updates / (time.perf_counter() - t0))
+                sb3_wall = time.perf_counter() - t0
+                sb3_sps.append(per_update * updates / sb3_wall)
+                sb3_update.append(sb3_update_s[0] / sb3_wall)
+                ceilings.append(sb3_wall / t_update)
                 print(f"pair {i + 1}/{pairs}: mosab {mosab_sps[-1]:.1f} env-steps/s, sb3 {sb3_sps[-1]:.1f} "
-                      f"env-steps/s, ratio {mosab_sps[-1] / sb3_sps[-1]:.3f}", flush=True)
+                      f"env-steps/s, ratio {mosab_sps[-1] / sb3_sps[-1]:.3f}; update share mosab {mosab_update[-1]:.2f}, "
+                      f"sb3 {sb3_update[-1]:.2f}", flush=True)
         finally:
             venv.close()
     ratios = [a / b for a, b in zip(mosab_sps, sb3_sps)]
@@ -93,7 +99,29 @@ def bench_sb3(cfg) -> dict:
             "sb3_env_steps_per_s": round(float(np.median(sb3_sps)), 1),
             "mosab_env_steps_per_s_by_pair": [round(v, 1) for v in mosab_sps],
             "sb3_env_steps_per_s_by_pair": [round(v, 1) for v in sb3_sps],
-            "ratios": [round(r, 3) for r in ratios], "ratio_median": round(float(np.median(ratios)), 3)}
+            "ratios": [round(r, 3) for r in ratios], "ratio_median": round(float(np.median(ratios)), 3),
+            # the update's share of each side's time, and the ratio mosab would reach were its
+            # rollout free (SB3's time over mosab's update alone): the same network and PPO
+            # settings give both sides the same update, so this bounds what a faster
+            # rollout can buy
+            "mosab_share_update": round(float(np.median(mosab_update)), 3),
+            "sb3_share_update": round(float(np.median(sb3_update)), 3),
+            "ratio_ceiling_free_rollout": round(float(np.median(ceilings)), 3)}
+
+
+def _time_sb3_updates(model) -> list[float]:
+    """Sum the seconds of SB3's training phase (``PPO.train``, called by ``learn`` after each
+    rollout) into the returned one-item list, which the caller zeroes before a measurement."""
+    spent = [0.0]
+    train = model.train
+
+    def timed() -> None:
+        t0 = time.perf_counter()
+        train()
+        spent[0] += time.perf_counter() - t0
+
+    model.train = timed  # an instance attribute: learn() calls self.train()
+    return spent
 
 
 def _require_sb3() -> None:

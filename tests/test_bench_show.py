@@ -62,6 +62,23 @@ def test_bench_train_contract(tmp_path):
     side = result["side_by_side_env_steps_per_s"]
     assert len(side) == 2 and all(r > 0 for r in side)
     assert result["aggregate_env_steps_per_s"] == pytest.approx(sum(side), abs=0.11)
+    # the update's arithmetic and the rate it runs at, against a matmul's
+    assert result["update_gflop"] > 0 and result["matmul_gflop_per_s"] > 0
+    assert result["update_gflop_per_s"] == pytest.approx(result["update_gflop"] / result["update_s"], rel=0.05)
+
+
+def test_count_flops_matches_a_hand_counted_conv_and_linear():
+    """The update's FLOP count: a conv's forward is 2 * out pixels * k * k * c_in * c_out, its
+    backward twice that (input and weight gradients), a linear layer's likewise."""
+    import torch
+
+    from mosab.bench import count_flops
+
+    conv, lin = torch.nn.Conv2d(3, 8, 4, stride=2), torch.nn.Linear(8 * 7 * 7, 5)
+    x = torch.randn(2, 3, 16, 16, requires_grad=True)
+    fwd = 2 * (2 * 7 * 7) * (4 * 4 * 3) * 8 + 2 * 2 * (8 * 7 * 7) * 5
+    assert count_flops(lambda: lin(conv(x).flatten(1))) == fwd
+    assert count_flops(lambda: lin(conv(x).flatten(1)).sum().backward()) == 3 * fwd
 
 
 @needs_sb3
@@ -85,6 +102,9 @@ def test_bench_sb3_contract(tmp_path):
     for ratio, a, b in zip(result["ratios"], mosab_by, sb3_by):
         assert ratio == pytest.approx(a / b, rel=0.01, abs=0.002)
     assert result["ratio_median"] == pytest.approx(statistics.median(result["ratios"]), abs=0.002)
+    # each side's update share, and the ceiling a free rollout would give: never below the ratio itself
+    assert 0 < result["mosab_share_update"] < 1 and 0 < result["sb3_share_update"] < 1
+    assert result["ratio_ceiling_free_rollout"] >= result["ratio_median"]
     assert json.loads((tmp_path / "run" / "bench.json").read_text()) == result
 
 

@@ -130,6 +130,23 @@ def test_spatial_softmax_keypoints_find_a_bright_spot():
     assert (out[:, 2] == 50.0).all()  # the peak logit says something is there
 
 
+def test_crops_scale_straight_to_bf16_with_the_bits_of_float32_scaling():
+    """Every uint8 value: scaling in bf16 gives what float32 scaling then casting gives,
+    and an encoder under autocast computes the same whether its input is uint8 or prescaled."""
+    from mosab.agents.encoders import nature_cnn, scale_maps
+
+    img = torch.arange(256, dtype=torch.uint8).view(4, 1, 8, 8).expand(4, 3, 8, 8)
+    ref = img.float().mul_(1.0 / 255.0).to(torch.bfloat16)
+    got = scale_maps(img, torch.bfloat16)
+    assert got.dtype == torch.bfloat16 and got.is_contiguous(memory_format=torch.channels_last)
+    assert torch.equal(got.view(torch.int16), ref.view(torch.int16))
+    torch.manual_seed(0)
+    enc = nature_cnn(size_px=48, out_dim=16).eval()
+    crops = torch.randint(0, 256, (3, 3, 48, 48), dtype=torch.uint8)
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        assert torch.equal(enc(crops), enc(scale_maps(crops)))  # float32 in: what it got before
+
+
 def test_every_ablation_composes_and_trains(tmp_path):
     from mosab.agents.checkpoint_io import write_init
 

@@ -22,8 +22,10 @@ def scale_maps(img: torch.Tensor, dtype: torch.dtype = torch.float32,
                memory_format: torch.memory_format = torch.channels_last) -> torch.Tensor:
     """uint8 crops -> floats in [0, 1] laid out for the convolutions.  The trainer
     does this once per PPO batch: per minibatch and epoch it cost ~1/3 of a small
-    encoder's forward pass."""
-    return img.contiguous(memory_format=memory_format).float().mul_(1.0 / 255.0).to(dtype)
+    encoder's forward pass.  Straight to ``dtype``: bf16 holds 0-255 exactly and
+    multiplies in float, so this rounds once, to the bits of float32 scaling then
+    casting, at ~half the memory traffic (a float32 copy of a batch is ~300 MB)."""
+    return img.contiguous(memory_format=memory_format).to(dtype).mul_(1.0 / 255.0)
 
 
 class _Scaled(nn.Module):
@@ -43,7 +45,12 @@ class _Scaled(nn.Module):
         self.out_dim = out_dim
 
     def forward(self, img: torch.Tensor) -> torch.Tensor:
-        x = scale_maps(img) if img.dtype == torch.uint8 else img  # floats: already scaled (a PPO batch)
+        if img.dtype == torch.uint8:  # floats are already scaled (a PPO batch)
+            kind = img.device.type
+            # under autocast the first conv would cast float32 to its dtype anyway: the same bits, one copy less
+            cast = torch.is_autocast_enabled(kind) and not self.imagenet_norm
+            img = scale_maps(img, torch.get_autocast_dtype(kind) if cast else torch.float32)
+        x = img
         if self.imagenet_norm:
             x = (x - self.mean) / self.std
         return self.fc(self.trunk(x).flatten(1))
