@@ -188,13 +188,20 @@ def bench_env(cfg) -> dict:
             "memory_mb_per_env": round(per_env / n / 2**20, 2)}
 
 
-def train_update(trainer) -> float:
-    """One full PPO update as ``mosab train`` runs it (collect, advantages, update);
-    returns the seconds in the update phase."""
+def _fresh_batch(trainer):
+    """A new rollout with its advantages, the modules back in training mode: what
+    ``mosab train`` hands to the update."""
     trainer.modules.eval()
     batch = trainer.collect()
     trainer.advantages(batch)
     trainer.modules.train()
+    return batch
+
+
+def train_update(trainer) -> float:
+    """One full PPO update as ``mosab train`` runs it (collect, advantages, update);
+    returns the seconds in the update phase."""
+    batch = _fresh_batch(trainer)
     t0 = time.perf_counter()
     trainer.update(batch)
     return time.perf_counter() - t0
@@ -225,10 +232,7 @@ def count_flops(fn) -> int:
 def update_gflop(trainer) -> float:
     """GFLOP of one full PPO update (every minibatch's forward and backward) on a fresh
     batch: with the update's seconds, the rate its arithmetic runs at."""
-    trainer.modules.eval()
-    batch = trainer.collect()
-    trainer.advantages(batch)
-    trainer.modules.train()
+    batch = _fresh_batch(trainer)
     return count_flops(lambda: trainer.update(batch)) / 1e9
 
 

@@ -45,12 +45,12 @@ class _Scaled(nn.Module):
         self.out_dim = out_dim
 
     def forward(self, img: torch.Tensor) -> torch.Tensor:
-        if img.dtype == torch.uint8:  # floats are already scaled (a PPO batch)
+        x = img  # floats are already scaled (a PPO batch)
+        if img.dtype == torch.uint8:
             kind = img.device.type
             # under autocast the first conv would cast float32 to its dtype anyway: the same bits, one copy less
             cast = torch.is_autocast_enabled(kind) and not self.imagenet_norm
-            img = scale_maps(img, torch.get_autocast_dtype(kind) if cast else torch.float32)
-        x = img
+            x = scale_maps(img, torch.get_autocast_dtype(kind) if cast else torch.float32)
         if self.imagenet_norm:
             x = (x - self.mean) / self.std
         return self.fc(self.trunk(x).flatten(1))
