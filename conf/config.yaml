@@ -100,6 +100,10 @@ model:
   # unexplored coarse-crop pixel beside free space (mosab/mapping/frontier.py), which the policy
   # reads; the head does not. What a frontier explorer plans towards, made explicit (+ablation=frontier_hint)
   frontier_hint: false
+  # the frontier slot's distance: line, straight (the pixel's own bin); path, along the crop's free
+  # space, binned by the way the path leaves the robot, so a frontier behind a wall lights the
+  # doorway's bin (+ablation=frontier_path)
+  frontier_metric: line
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000

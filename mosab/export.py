@@ -182,9 +182,13 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
                               "the arg-max angles plus those yaws (mosab/task/state.py::StateHistory.preds_in)",
         # model.frontier_hint: the state ends in the frontier slot, read off the coarse crop
         "frontier_hint": inputs.frontier_hint,
-        "frontier_note": f"if true, the last num_bins state values are, per bin, exp(-d / {SCALE_M} m) of the "
-                         "closest unexplored coarse-crop pixel 4-adjacent to a free, trace or door pixel, at least "
-                         f"{INNER_RADIUS_M} m out, 0 where none (mosab/mapping/frontier.py::frontier_closeness)",
+        "frontier_metric": inputs.frontier_metric,
+        "frontier_note": f"if frontier_hint, the last num_bins state values are, per bin, exp(-d / {SCALE_M} m) of "
+                         "the closest unexplored coarse-crop pixel 4-adjacent to a free, trace or door pixel, at "
+                         f"least {INNER_RADIUS_M} m out, 0 where none; frontier_metric line: d straight, the "
+                         "pixel's bearing bin (frontier_closeness); path: d along 8-connected free, trace or door "
+                         f"pixels from the {INNER_RADIUS_M} m disc, the bin where the path leaves it "
+                         "(frontier_path_closeness; mosab/mapping/frontier.py)",
     }
 
 

@@ -7,15 +7,31 @@ straight ahead, counter-clockwise, as the direction input) the feature is
 shows none. It is what a frontier explorer (SGoLAM) plans towards, made explicit
 for a policy that otherwise has to learn it from pixels (``model.frontier_hint``).
 Only the crop is read, so it needs nothing the agent has not mapped.
+
+Two metrics (``model.frontier_metric``):
+
+- ``line`` (:func:`frontier_closeness`): d is the straight-line distance and the
+  bin the pixel's bearing, whether or not a wall stands in between;
+- ``path`` (:func:`frontier_path_closeness`): d is the length of the shortest
+  8-connected path over standable pixels of the crop (a diagonal step
+  counts sqrt 2), and the bin the direction
+  in which that path leaves the robot's disc (radius :data:`INNER_RADIUS_M`): per
+  bin, how far the nearest frontier is when the robot sets off that way. A
+  frontier behind a wall lights the bin of the doorway, not the wall's.
 """
 from __future__ import annotations
 
+import heapq
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
 from mosab.mapping.palette import Palette
 from mosab.sim.geodesic import angle_bin
+
+#: ``model.frontier_metric`` values
+FRONTIER_METRICS = ("line", "path")
 
 #: pixels closer than this to the robot are left out: the robot disc and the prediction
 #: marks are drawn there (crops.MARK_RADIUS_M = 0.5 m, plus a pixel), and a frontier that close says no direction
@@ -43,22 +59,96 @@ def _geometry(size: int, extent_m: float, num_bins: int, scale_m: float):
     return order, starts, close
 
 
-def frontier_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num_bins: int,
-                       scale_m: float = SCALE_M) -> np.ndarray:
-    """float32 [N, B] from uint8 [N, 3, S, S] heading-up crops covering ``extent_m``."""
-    n, _, size, _ = crops.shape
-    order, starts, close = _geometry(size, float(extent_m), int(num_bins), float(scale_m))
-
+def _standable_and_frontier(crops: np.ndarray, palette: Palette) -> tuple[np.ndarray, np.ndarray]:
+    """bool [N, S, S] each: pixels the robot could stand on, and frontier pixels."""
     def is_(rgb) -> np.ndarray:
         c = np.asarray(rgb, np.uint8)
         return (crops[:, 0] == c[0]) & (crops[:, 1] == c[1]) & (crops[:, 2] == c[2])
 
-    unexplored = is_(palette.unexplored)
     standable = is_(palette.free) | is_(palette.trace) | is_(palette.door)
     beside = np.zeros_like(standable)
     beside[:, 1:] |= standable[:, :-1]
     beside[:, :-1] |= standable[:, 1:]
     beside[:, :, 1:] |= standable[:, :, :-1]
     beside[:, :, :-1] |= standable[:, :, 1:]
-    frontier = (unexplored & beside).reshape(n, -1)[:, order]
+    return standable, is_(palette.unexplored) & beside
+
+
+def frontier_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num_bins: int,
+                       scale_m: float = SCALE_M) -> np.ndarray:
+    """float32 [N, B] from uint8 [N, 3, S, S] heading-up crops covering ``extent_m``: the
+    ``line`` metric (straight-line distance, the pixel's own bin)."""
+    n, _, size, _ = crops.shape
+    order, starts, close = _geometry(size, float(extent_m), int(num_bins), float(scale_m))
+    frontier = _standable_and_frontier(crops, palette)[1].reshape(n, -1)[:, order]
     return np.maximum.reduceat(np.where(frontier, close, np.float32(0)), starts, axis=1)
+
+
+@lru_cache(maxsize=16)
+def _disc_and_bins(size: int, extent_m: float, num_bins: int):
+    """bool [S, S]: inside the robot's disc; float64 [S, S]: each disc pixel's distance from the
+    robot in pixels, -1 outside; int64 [S, S]: each pixel's bearing bin."""
+    pixel_m = extent_m / size
+    centre = (0.5 * size - np.arange(size) - 0.5) * pixel_m
+    ahead, left = np.meshgrid(centre, centre, indexing="ij")
+    dist = np.hypot(ahead, left)
+    inside = dist < INNER_RADIUS_M
+    if not inside.any():
+        raise ValueError(f"a {size}-px crop of {extent_m} m has no pixel within {INNER_RADIUS_M} m of the robot")
+    start = np.where(inside, dist / pixel_m, -1.0)
+    bins = angle_bin(np.arctan2(left, ahead), num_bins).astype(np.int64)
+    for a in (inside, start, bins):
+        a.setflags(write=False)
+    return inside, start, bins
+
+
+def frontier_path_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num_bins: int,
+                            scale_m: float = SCALE_M) -> np.ndarray:
+    """float32 [N, B] from uint8 [N, 3, S, S] heading-up crops covering ``extent_m``: the
+    ``path`` metric. The robot's disc is passable whatever is drawn there (the robot and the
+    prediction marks), and a frontier pixel inside it is left out, as in ``line``."""
+    n, _, size, _ = crops.shape
+    inside, start, bins = _disc_and_bins(size, float(extent_m), int(num_bins))
+    standable, frontier = _standable_and_frontier(crops, palette)
+    length = np.full((n, num_bins), np.inf)
+    _nearest_frontier_paths(standable | inside, frontier & ~inside, start, bins, length)
+    return np.exp(-length * (float(extent_m) / size) / float(scale_m)).astype(np.float32)  # 0 at inf
+
+
+@njit(cache=True)  # serial: ~1-2 ms for 64 crops, less than a parallel launch saves
+def _nearest_frontier_paths(passable, frontier, start, bins, length):
+    """Dijkstra over ``passable`` pixels, 8-connected (a diagonal step costs sqrt 2), from
+    the robot's disc (pixels with ``start`` >= 0: their distance from the robot, in pixels);
+    every pixel out of the disc carries the bin of the pixel where its path left the disc.
+    length[n, b] (pixels): to the nearest frontier pixel, a 4-neighbour of a path reached
+    via bin b; left as it is (inf) where none is."""
+    n, size = passable.shape[0], passable.shape[1]
+    for e in range(n):
+        dist = np.full((size, size), np.inf)
+        via = np.full((size, size), -1, np.int64)
+        heap = [(0.0, 0)]
+        heap.pop()
+        for i in range(size):
+            for j in range(size):
+                if start[i, j] >= 0:
+                    dist[i, j] = start[i, j]
+                    heap.append((start[i, j], i * size + j))
+        heapq.heapify(heap)
+        while heap:
+            d, p = heapq.heappop(heap)
+            i, j = p // size, p % size
+            if d > dist[i, j]:
+                continue  # a stale entry
+            for di in range(-1, 2):
+                for dj in range(-1, 2):
+                    a, b = i + di, j + dj
+                    if (di == 0 and dj == 0) or a < 0 or b < 0 or a >= size or b >= size:
+                        continue
+                    leave = via[i, j] if via[i, j] >= 0 else bins[a, b]
+                    if di * dj == 0 and frontier[e, a, b]:
+                        length[e, leave] = min(length[e, leave], d + 1.0)
+                    step = d + (1.0 if di * dj == 0 else 1.4142135623730951)
+                    if passable[e, a, b] and step < dist[a, b]:
+                        dist[a, b] = step
+                        via[a, b] = leave
+                        heapq.heappush(heap, (step, a * size + b))

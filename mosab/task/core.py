@@ -18,7 +18,7 @@ import numpy as np
 
 from mosab.errors import ConfigError
 from mosab.mapping.crops import egocentric_crops
-from mosab.mapping.frontier import frontier_closeness
+from mosab.mapping.frontier import FRONTIER_METRICS, frontier_closeness, frontier_path_closeness
 from mosab.mapping.palette import Palette
 from mosab.mapping.semantic_map import SemanticMap
 from mosab.sim import geodesic
@@ -67,6 +67,9 @@ class StateInputs:
     #: the state vector ends in the frontier slot (model.frontier_hint): per direction bin, how
     #: close the map's frontier comes in the coarse crop
     frontier_hint: bool = False
+    #: how the frontier slot measures distance (model.frontier_metric): "line", straight; "path",
+    #: along the crop's free space, binned by the way the path leaves the robot
+    frontier_metric: str = "line"
 
     @classmethod
     def of(cls, model_cfg) -> StateInputs:
@@ -77,8 +80,11 @@ class StateInputs:
         frame = str(model_cfg.get("history_frame", "made") or "made")
         if frame not in HISTORY_FRAMES:
             raise ConfigError(f"model.history_frame must be one of {', '.join(HISTORY_FRAMES)}, got {frame!r}")
+        metric = str(model_cfg.get("frontier_metric", "line") or "line")
+        if metric not in FRONTIER_METRICS:
+            raise ConfigError(f"model.frontier_metric must be one of {', '.join(FRONTIER_METRICS)}, got {metric!r}")
         return cls(bool(model_cfg.get("mapped_direction", False)), seconds, frame,
-                   bool(model_cfg.get("frontier_hint", False)))
+                   bool(model_cfg.get("frontier_hint", False)), metric)
 
 
 class SearchTask:
@@ -329,7 +335,8 @@ class SearchTask:
         if "frontier" in s:
             o = self.obs_cfg
             coarse = self.crops()[0] if coarse is None else coarse
-            out[:, s["frontier"]] = frontier_closeness(coarse, self.palette, o.coarse_m, b)
+            closeness = frontier_path_closeness if self.inputs.frontier_metric == "path" else frontier_closeness
+            out[:, s["frontier"]] = closeness(coarse, self.palette, o.coarse_m, b)
         return out
 
     def predicted_direction(self) -> np.ndarray:
