@@ -219,6 +219,12 @@ def test_bench_predictor_cache_reads_back_the_same_data_and_mirror_trains(tmp_pa
     for key in ("train_samples", "test_samples", "test_target_mapped_frac", "D_majority_top1", "D_mapped_bearing_top1"):
         assert a[key] == b[key]
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == cached
+    # a head that reads the frontier slot: the same cached datasets, the slot read off their crops
+    third = run_mosab(*common, "+ablation=frontier_path_head", f"hydra.run.dir={tmp_path}/f", cwd=tmp_path)
+    assert third.returncode == 0, third.stderr
+    f = json.loads(third.stdout.strip().splitlines()[-1])
+    assert f["D_majority_top1"] == a["D_majority_top1"] and f["collect_s"] < a["collect_s"]
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == cached
     bad = run_mosab(*common, "bench.predictor.augment=rotate", f"hydra.run.dir={tmp_path}/x", cwd=tmp_path)
     assert bad.returncode == 2 and "bench.predictor.augment must be one of" in bad.stderr
 

@@ -98,6 +98,27 @@ def test_a_frontier_no_path_reaches_is_left_out_by_the_path_metric_only():
     assert not frontier_path_closeness(crop, pal, EXTENT, 12).any()
 
 
+def test_the_predictor_benchmark_appends_the_frontier_slot_a_model_reads():
+    from omegaconf import OmegaConf
+
+    from mosab.eval.predictor import Dataset, for_model
+
+    pal = Palette()
+    coarse = np.concatenate([l_corridor(pal), np.zeros((1, 3, SIZE, SIZE), np.uint8)])
+    m = len(coarse)
+    data = Dataset(coarse, np.zeros((m, 3, 48, 48), np.uint8), np.ones((m, state_mod.state_dim()), np.float32),
+                   np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, bool), np.zeros(m, bool))
+    cfg = OmegaConf.create({"world": {"geodesic": {"num_bins": 12}}, "task": {"history": 16, "num_categories": 6},
+                            "obs": {"coarse_m": EXTENT, "palette": {}}})
+    assert for_model(data, cfg, {"frontier_hint": False}) is data
+    out = for_model(data, cfg, {"frontier_hint": True, "frontier_metric": "path"})
+    assert out.state.shape == (m, state_mod.state_dim(frontier=True))
+    assert np.array_equal(out.state[:, :state_mod.state_dim()], data.state)
+    assert np.array_equal(out.state[:, state_mod.slots(frontier=True)["frontier"]],
+                          frontier_path_closeness(coarse, pal, EXTENT, 12))
+    assert for_model(out, cfg, {"frontier_hint": True, "frontier_metric": "path"}) is out  # already laid out
+
+
 def test_a_bad_frontier_metric_is_refused():
     with pytest.raises(ConfigError, match="frontier_metric"):
         StateInputs.of({"frontier_metric": "geodesic"})

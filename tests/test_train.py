@@ -286,6 +286,16 @@ def test_head_reads_the_configured_state_slots(tmp_path):
         trainer(tmp_path / "bad", "model.head.state_slots=[direction,goal]")
 
 
+def test_the_head_reads_the_frontier_slot_only_where_the_state_has_it(tmp_path):
+    from mosab.task.state import slots
+
+    tr = trainer(tmp_path / "run", "+ablation=frontier_path_head")
+    sl = slots(frontier=True)
+    assert set(range(sl["frontier"].start, sl["frontier"].stop)) <= set(tr.model.head_index.tolist())
+    with pytest.raises(ConfigError, match="frontier, which the state has only with model.frontier_hint=true"):
+        trainer(tmp_path / "bad", "+ablation=frontier_path_head", "model.frontier_hint=false")
+
+
 def test_a_head_config_without_state_slots_reads_every_allowed_slot():
     """Checkpoints written before ``state_slots`` existed keep their head's input width."""
     from omegaconf import OmegaConf
@@ -293,7 +303,8 @@ def test_a_head_config_without_state_slots_reads_every_allowed_slot():
     from mosab.agents.policy import _head_slots
     from mosab.task.state import HEAD_SLOTS
 
-    assert _head_slots(OmegaConf.create({"name": "waypoint_bins"})) == HEAD_SLOTS
+    assert _head_slots(OmegaConf.create({"name": "waypoint_bins"})) == HEAD_SLOTS[:-1]  # all but frontier, newer
+    assert HEAD_SLOTS[-1] == "frontier"
     assert _head_slots(OmegaConf.create({"state_slots": ["goal", "collision"]})) == ("collision", "goal")
 
 

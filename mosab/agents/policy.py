@@ -101,7 +101,10 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     sl = state_slots(num_bins, history, num_categories, StateInputs.of(m).frontier_hint)
     state_dim = state_dim_of(sl)
     head_cls = get("head", m.head.name)
-    head_index = torch.cat([torch.arange(sl[k].start, sl[k].stop) for k in _head_slots(m.head)])
+    head_slots = _head_slots(m.head)
+    if "frontier" in head_slots and "frontier" not in sl:
+        raise ConfigError("model.head.state_slots names frontier, which the state has only with model.frontier_hint=true")
+    head_index = torch.cat([torch.arange(sl[k].start, sl[k].stop) for k in head_slots])
     head = head_cls(in_dim=map_encoder.out_dim + len(head_index), num_bins=num_bins,
                     **{k: v for k, v in m.head.items()
                        if k not in ("name", "weight", "temperature", "state_slots", "encoder")})
@@ -128,7 +131,7 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
 def _head_slots(head_cfg) -> tuple[str, ...]:
     """The state slots the head reads.  A config without ``state_slots`` (a checkpoint
     from before the knob) meant all of :data:`HEAD_SLOTS`."""
-    names = tuple(head_cfg.get("state_slots", HEAD_SLOTS))
+    names = tuple(head_cfg.get("state_slots", [n for n in HEAD_SLOTS if n != "frontier"]))  # frontier came later
     bad = [n for n in names if n not in HEAD_SLOTS]
     if bad:
         raise ConfigError(f"model.head.state_slots: {', '.join(map(repr, bad))} not allowed; the head may read "

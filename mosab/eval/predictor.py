@@ -141,6 +141,27 @@ def _rollouts(ev, steps: int, stride: int, seed: int) -> Dataset:
                    cat["target_seen"].astype(bool), np.concatenate(kinds))
 
 
+def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
+    """``data`` with each sample's state laid out for ``model_cfg``: where that model's state
+    ends in the frontier slot (``model.frontier_hint``) and the behaviour's did not, the slot
+    is appended, read off each sample's coarse crop as the task reads it."""
+    from mosab.mapping.frontier import frontier_closeness, frontier_path_closeness
+    from mosab.mapping.palette import Palette
+    from mosab.task.core import StateInputs
+    from mosab.task.state import state_dim
+
+    inputs = StateInputs.of(model_cfg)
+    nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
+    if not inputs.frontier_hint or data.state.shape[1] == state_dim(nb, hist, cats, frontier=True):
+        return data
+    closeness = frontier_path_closeness if inputs.frontier_metric == "path" else frontier_closeness
+    palette, extent = Palette.from_dict(cfg.obs.get("palette") or {}), float(cfg.obs.coarse_m)
+    slot = np.concatenate([closeness(data.coarse[i:i + 4096], palette, extent, nb)
+                           for i in range(0, len(data), 4096)] or [np.zeros((0, nb), np.float32)])
+    return Dataset(**{**{f.name: getattr(data, f.name) for f in fields(data)},
+                      "state": np.concatenate([data.state, slot], 1)})
+
+
 def scores(pred: np.ndarray, data: Dataset, num_bins: int) -> dict:
     """top-1 and within-one-bin, overall and split by target on the map."""
     off = np.abs(((pred - data.label) + num_bins // 2) % num_bins - num_bins // 2)
@@ -258,6 +279,8 @@ def run(cfg) -> dict:
                  "augment": str(p.get("augment", "none")),
                  "train_scenes": int(p.train_scenes if p.get("train_scenes") is not None else cfg.scenes.num_scenes)}
 
+    behaviour_data = (train, test)
+    train, test = (for_model(d, cfg, cfg.model) for d in behaviour_data)
     majority = int(np.bincount(train.label, minlength=num_bins).argmax())
     variants = {"D_majority": np.full(len(test), majority),
                 "D_mapped_bearing": np.where(test.seen, test.goal_bin, majority)}
@@ -290,6 +313,7 @@ def run(cfg) -> dict:
 
         st = checkpoint_io.load(checkpoint_io.of(cfg))
         ck_cfg = checkpoint_io.config(st)
+        train, test = (for_model(d, cfg, ck_cfg.model) for d in behaviour_data)
         ck = _new_model(ck_cfg, train, num_bins, hist, cats)
         ck.modules().load_state_dict(st["model"])
         ck_net = _Net(ck).to(memory_format=torch.channels_last)

@@ -47,8 +47,10 @@ def state_dim_of(layout: dict[str, slice]) -> int:
     return max(s.stop for s in layout.values())
 
 
-#: Slots the prediction head may see (everything but the direction input).
-HEAD_SLOTS = ("pred_history", "pose_var", "pred_circvar", "collision", "collision_recent", "prev_action", "goal")
+#: Slots the prediction head may see (everything but the direction input; ``frontier`` only
+#: where the state has it, with `model.frontier_hint`).
+HEAD_SLOTS = ("pred_history", "pose_var", "pred_circvar", "collision", "collision_recent", "prev_action", "goal",
+              "frontier")
 
 
 class StateHistory:
