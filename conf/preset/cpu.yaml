@@ -9,8 +9,15 @@
 # Training episodes follow the CPU prototype that learned (shared/docs/prototype-notes.md):
 # 1-3 targets, 1000-step limit, action std 0.37 at start and no entropy bonus.
 # Evaluate on the paper's protocol with `mosab eval ... task.k_max=6 task.max_steps=3500`.
+# The encoder is the small CNN on both crops and each update runs 2 PPO epochs (session 22,
+# issue 13): 78 GFLOP per update against NatureCNN's 433 with 4 epochs, ~1.8x the training
+# throughput, and per env step it learns as well: paired over 2 seeds against NatureCNN x 4
+# epochs on one machine, unseen / the paper's protocol / seen, +1.7 / -1.3 / +5.0 pp at 0.6M,
+# +6.7 / -7.9 / -4.2 at 1M, +9.2 / +10.4 / +4.2 at 2M, no interval clear of 0
+# (reports/cpu-probes-0.6M, fast-cpu-1M, fast-vs-default-2M). The preset before:
+# +ablation=nature_encoder_epochs_4.
 defaults:
-  - override /encoder: nature
+  - override /encoder: small
 obs:
   coarse_px: 64
   coarse_m: 14.784       # 7 cells per pixel (priority pooling keeps thin walls)
@@ -32,6 +39,7 @@ model:
 train:
   rollout_steps: 64      # x 64 envs = 4096 samples per update
   minibatch: 512
+  epochs: 2
   lr: 3.0e-4
   entropy: 0.0
   eval_every: 25
