@@ -4,7 +4,7 @@
 # crops, a cheaper model (issue 13, docs/learning.md "small_encoder"). The CPU preset
 # uses it since session 22, with 2 PPO epochs (conf/preset/cpu.yaml); on that preset this
 # arm sets 4 epochs back, i.e. one change against the preset before it
-# (+ablation=nature_encoder_epochs_4).
+# (preset=cpu_nature).
 defaults:
   - override /encoder: small
 train:

@@ -296,6 +296,21 @@ def test_the_head_reads_the_frontier_slot_only_where_the_state_has_it(tmp_path):
         trainer(tmp_path / "bad", "+ablation=frontier_path_head", "model.frontier_hint=false")
 
 
+def test_the_cpu_preset_and_the_one_before_it():
+    """preset=cpu trains the small CNN with 2 PPO epochs; preset=cpu_nature is the CPU preset
+    before session 22 (NatureCNN, 4 epochs), every other key the same."""
+    from omegaconf import OmegaConf
+
+    cpu, before = config("preset=cpu"), config("preset=cpu_nature")
+    assert (cpu.model.encoder.coarse.name, cpu.model.encoder.fine.name, cpu.train.epochs) == ("small_cnn", "small_cnn", 2)
+    assert (before.model.encoder.coarse.name, before.model.encoder.fine.name, before.train.epochs) == \
+        ("nature_cnn", "nature_cnn", 4)
+    a, b = (OmegaConf.to_container(c, resolve=True) for c in (cpu, before))
+    for c in (a, b):
+        c["model"].pop("encoder"), c["train"].pop("epochs")
+    assert a == b
+
+
 def test_a_head_config_without_state_slots_reads_every_allowed_slot():
     """Checkpoints written before ``state_slots`` existed keep their head's input width."""
     from omegaconf import OmegaConf

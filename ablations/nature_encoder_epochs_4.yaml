@@ -1,9 +1,0 @@
-# @package _global_
-# The CPU preset before session 22: NatureCNN on both crops and 4 PPO epochs per update (the
-# paper's epochs). Every CPU-preset run before session 22 trained this way (its run folder
-# records it); 433 GFLOP per update against the small CNN x 2 epochs' 78.
-defaults:
-  - override /encoder: nature
-train:
-  epochs: 4
-arm: nature_encoder_epochs_4
