@@ -15,7 +15,7 @@
 # epochs on one machine, unseen / the paper's protocol / seen, +1.7 / -1.3 / +5.0 pp at 0.6M,
 # +6.7 / -7.9 / -4.2 at 1M, +9.2 / +10.4 / +4.2 at 2M, no interval clear of 0
 # (reports/cpu-probes-0.6M, fast-cpu-1M, fast-vs-default-2M). The preset before:
-# +ablation=nature_encoder_epochs_4.
+# preset=cpu_nature.
 defaults:
   - override /encoder: small
 obs:
