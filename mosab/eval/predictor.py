@@ -145,7 +145,7 @@ def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
     """``data`` with each sample's state laid out for ``model_cfg``: where that model's state
     ends in the frontier slot (``model.frontier_hint``) and the behaviour's did not, the slot
     is appended, read off each sample's coarse crop as the task reads it."""
-    from mosab.mapping.frontier import frontier_closeness, frontier_path_closeness
+    from mosab.mapping.frontier import FRONTIER_SLOT
     from mosab.mapping.palette import Palette
     from mosab.task.core import StateInputs
     from mosab.task.state import state_dim
@@ -154,7 +154,7 @@ def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
     nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
     if not inputs.frontier_hint or data.state.shape[1] == state_dim(nb, hist, cats, frontier=True):
         return data
-    closeness = frontier_path_closeness if inputs.frontier_metric == "path" else frontier_closeness
+    closeness = FRONTIER_SLOT[inputs.frontier_metric]
     palette, extent = Palette.from_dict(cfg.obs.get("palette") or {}), float(cfg.obs.coarse_m)
     slot = np.concatenate([closeness(data.coarse[i:i + 4096], palette, extent, nb)
                            for i in range(0, len(data), 4096)] or [np.zeros((0, nb), np.float32)])

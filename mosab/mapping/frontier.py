@@ -30,9 +30,6 @@ from numba import njit
 from mosab.mapping.palette import Palette
 from mosab.sim.geodesic import angle_bin
 
-#: ``model.frontier_metric`` values
-FRONTIER_METRICS = ("line", "path")
-
 #: pixels closer than this to the robot are left out: the robot disc and the prediction
 #: marks are drawn there (crops.MARK_RADIUS_M = 0.5 m, plus a pixel), and a frontier that close says no direction
 INNER_RADIUS_M = 0.8
@@ -86,8 +83,8 @@ def frontier_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num
 
 @lru_cache(maxsize=16)
 def _disc_and_bins(size: int, extent_m: float, num_bins: int):
-    """bool [S, S]: inside the robot's disc; float64 [S, S]: each disc pixel's distance from the
-    robot in pixels, -1 outside; int64 [S, S]: each pixel's bearing bin."""
+    """float64 [S, S]: each pixel's distance from the robot in pixels inside its disc, -1
+    outside; int64 [S, S]: each pixel's bearing bin."""
     pixel_m = extent_m / size
     centre = (0.5 * size - np.arange(size) - 0.5) * pixel_m
     ahead, left = np.meshgrid(centre, centre, indexing="ij")
@@ -97,9 +94,9 @@ def _disc_and_bins(size: int, extent_m: float, num_bins: int):
         raise ValueError(f"a {size}-px crop of {extent_m} m has no pixel within {INNER_RADIUS_M} m of the robot")
     start = np.where(inside, dist / pixel_m, -1.0)
     bins = angle_bin(np.arctan2(left, ahead), num_bins).astype(np.int64)
-    for a in (inside, start, bins):
+    for a in (start, bins):
         a.setflags(write=False)
-    return inside, start, bins
+    return start, bins
 
 
 def frontier_path_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num_bins: int,
@@ -108,7 +105,8 @@ def frontier_path_closeness(crops: np.ndarray, palette: Palette, extent_m: float
     ``path`` metric. The robot's disc is passable whatever is drawn there (the robot and the
     prediction marks), and a frontier pixel inside it is left out, as in ``line``."""
     n, _, size, _ = crops.shape
-    inside, start, bins = _disc_and_bins(size, float(extent_m), int(num_bins))
+    start, bins = _disc_and_bins(size, float(extent_m), int(num_bins))
+    inside = start >= 0
     standable, frontier = _standable_and_frontier(crops, palette)
     length = np.full((n, num_bins), np.inf)
     _nearest_frontier_paths(standable | inside, frontier & ~inside, start, bins, length)
@@ -126,7 +124,7 @@ def _nearest_frontier_paths(passable, frontier, start, bins, length):
     for e in range(n):
         dist = np.full((size, size), np.inf)
         via = np.full((size, size), -1, np.int64)
-        heap = [(0.0, 0)]
+        heap = [(0.0, 0)]  # an entry to type the list for numba, then taken out
         heap.pop()
         for i in range(size):
             for j in range(size):
@@ -152,3 +150,8 @@ def _nearest_frontier_paths(passable, frontier, start, bins, length):
                         dist[a, b] = step
                         via[a, b] = leave
                         heapq.heappush(heap, (step, a * size + b))
+
+
+#: the frontier slot of each ``model.frontier_metric``
+FRONTIER_SLOT = {"line": frontier_closeness, "path": frontier_path_closeness}
+FRONTIER_METRICS = tuple(FRONTIER_SLOT)

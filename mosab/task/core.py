@@ -18,7 +18,7 @@ import numpy as np
 
 from mosab.errors import ConfigError
 from mosab.mapping.crops import egocentric_crops
-from mosab.mapping.frontier import FRONTIER_METRICS, frontier_closeness, frontier_path_closeness
+from mosab.mapping.frontier import FRONTIER_METRICS, FRONTIER_SLOT
 from mosab.mapping.palette import Palette
 from mosab.mapping.semantic_map import SemanticMap
 from mosab.sim import geodesic
@@ -335,8 +335,7 @@ class SearchTask:
         if "frontier" in s:
             o = self.obs_cfg
             coarse = self.crops()[0] if coarse is None else coarse
-            closeness = frontier_path_closeness if self.inputs.frontier_metric == "path" else frontier_closeness
-            out[:, s["frontier"]] = closeness(coarse, self.palette, o.coarse_m, b)
+            out[:, s["frontier"]] = FRONTIER_SLOT[self.inputs.frontier_metric](coarse, self.palette, o.coarse_m, b)
         return out
 
     def predicted_direction(self) -> np.ndarray:
