@@ -104,6 +104,11 @@ model:
   # space, binned by the way the path leaves the robot, so a frontier behind a wall lights the
   # doorway's bin (+ablation=frontier_path)
   frontier_metric: line
+  # true: the state vector ends in a target slot, per direction bin exp(-d / 3 m) of the shortest
+  # path over the coarse crop's free space to a still-wanted target the map shows
+  # (mosab/mapping/frontier.py::target_path_closeness); what SGoLAM plans along once it has seen
+  # one (+ablation=target_hint: the policy and the head read it)
+  target_hint: false
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000

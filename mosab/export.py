@@ -48,6 +48,7 @@ SLOT_CONTENT = {
     "prev_action": "the action just executed (the previous action output), in [-1, 1]",
     "goal": "1 per still-wanted target category, else 0",
     "frontier": "with frontier_hint only: per bin, how close the frontier comes in the coarse crop (frontier_note)",
+    "target": "with target_hint only: per bin, how close a still-wanted target comes in the coarse crop (target_note)",
 }
 
 
@@ -114,13 +115,13 @@ def model_from_checkpoint(st: dict):
 def export_program(model, cfg, temperature: float, action_scale: float) -> torch.export.ExportedProgram:
     """The ExportedProgram of ``model`` with a dynamic batch dimension."""
     from mosab.task.core import StateInputs
-    from mosab.task.state import state_dim
+    from mosab.task.state import state_dim_of
 
     policy = DeployedPolicy(model, temperature, action_scale).eval()
     policy.requires_grad_(False)  # inference only: the robot's outputs carry no autograd graph
     b, S, s = EXAMPLE_BATCH, int(cfg.obs.coarse_px), int(cfg.obs.fine_px)
-    d = state_dim(int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories),
-                  StateInputs.of(cfg.model).frontier_hint)
+    d = state_dim_of(StateInputs.of(cfg.model).slots(int(cfg.world.geodesic.num_bins), int(cfg.task.history),
+                                                     int(cfg.task.num_categories)))
     example = (torch.zeros(b, 3, S, S, dtype=torch.uint8), torch.zeros(b, 3, s, s, dtype=torch.uint8),
                torch.zeros(b, d))
     batch = torch.export.Dim("batch", min=1)
@@ -135,11 +136,11 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
     from mosab.mapping.frontier import INNER_RADIUS_M, SCALE_M
     from mosab.mapping.palette import Palette
     from mosab.task.core import StateInputs
-    from mosab.task.state import slots, state_dim_of
+    from mosab.task.state import state_dim_of
 
     nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
     inputs = StateInputs.of(cfg.model)
-    sl = slots(nb, hist, cats, inputs.frontier_hint)
+    sl = inputs.slots(nb, hist, cats)
     o, robot = cfg.obs, cfg.world.robot
     return {
         "format": "torch_export", "mosab_version": mosab.__version__, "torch_version": torch.__version__,
@@ -183,12 +184,19 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
         # model.frontier_hint: the state ends in the frontier slot, read off the coarse crop
         "frontier_hint": inputs.frontier_hint,
         "frontier_metric": inputs.frontier_metric,
-        "frontier_note": f"if frontier_hint, the last num_bins state values are, per bin, exp(-d / {SCALE_M} m) of "
+        "frontier_note": f"if frontier_hint, the num_bins values at state.slots.frontier are, per bin, exp(-d / {SCALE_M} m) of "
                          "the closest unexplored coarse-crop pixel 4-adjacent to a free, trace or door pixel, at "
                          f"least {INNER_RADIUS_M} m out, 0 where none; frontier_metric line: d straight, the "
                          "pixel's bearing bin (frontier_closeness); path: d along 8-connected free, trace or door "
                          f"pixels from the {INNER_RADIUS_M} m disc, the bin where the path leaves it "
                          "(frontier_path_closeness; mosab/mapping/frontier.py)",
+        # model.target_hint: the state ends in the target slot (after the frontier slot, if any)
+        "target_hint": inputs.target_hint,
+        "target_note": f"if target_hint, the num_bins values at state.slots.target are, per bin, exp(-d / {SCALE_M} m) of the "
+                       "shortest 8-connected path over free, trace or door coarse-crop pixels from the "
+                       f"{INNER_RADIUS_M} m disc to a pixel 4-adjacent to one of a still-wanted target's colour "
+                       "(palette.targets) at least that far out, in the bin where the path leaves the disc, 0 "
+                       "where none (target_path_closeness; mosab/mapping/frontier.py)",
     }
 
 

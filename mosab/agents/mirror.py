@@ -29,13 +29,14 @@ def mirror_maps(maps: torch.Tensor) -> torch.Tensor:
 
 def mirror_state(state: torch.Tensor, num_bins: int, history: int, num_categories: int) -> torch.Tensor:
     """The state vector [N, D] of the mirrored world (:mod:`mosab.task.state`)."""
-    with_frontier = state.shape[1] > state_dim(num_bins, history, num_categories)
-    sl = slots(num_bins, history, num_categories, with_frontier)
+    sl = slots(num_bins, history, num_categories)
+    base = state_dim(num_bins, history, num_categories)
     perm = mirror_bins(num_bins).to(state.device)
     out = state.clone()
-    for name in ("direction", "frontier"):
-        if name in sl:
-            out[:, sl[name]] = state[:, sl[name]][:, perm]
+    out[:, sl["direction"]] = state[:, sl["direction"]][:, perm]
+    # the state ends in 0-2 per-bin hint slots (frontier, target): each mirrors as the direction does
+    hints = state[:, base:].reshape(len(state), -1, num_bins)
+    out[:, base:] = hints[..., perm].reshape(len(state), -1)
     hist = state[:, sl["pred_history"]].reshape(len(state), history, num_bins)
     out[:, sl["pred_history"]] = hist[..., perm].reshape(len(state), history * num_bins)
     out[:, sl["prev_action"].start + 1] = -state[:, sl["prev_action"].start + 1]  # (linear, angular)

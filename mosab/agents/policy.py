@@ -20,7 +20,7 @@ from torchrl.modules import ValueOperator
 from mosab.errors import ConfigError
 from mosab.registry import get
 from mosab.task.core import StateInputs
-from mosab.task.state import HEAD_SLOTS, slots as state_slots, state_dim_of
+from mosab.task.state import HEAD_SLOTS, state_dim_of
 
 
 class FusionBody(nn.Module):
@@ -98,12 +98,13 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     coarse = _encoder(enc_cfg.coarse, obs["coarse_map"].shape[-1], 256)
     fine = _encoder(enc_cfg.fine, obs["fine_map"].shape[-1], 128)
     map_encoder = MapEncoder(coarse, fine)
-    sl = state_slots(num_bins, history, num_categories, StateInputs.of(m).frontier_hint)
+    sl = StateInputs.of(m).slots(num_bins, history, num_categories)
     state_dim = state_dim_of(sl)
     head_cls = get("head", m.head.name)
     head_slots = _head_slots(m.head)
-    if "frontier" in head_slots and "frontier" not in sl:
-        raise ConfigError("model.head.state_slots names frontier, which the state has only with model.frontier_hint=true")
+    for hint in ("frontier", "target"):
+        if hint in head_slots and hint not in sl:
+            raise ConfigError(f"model.head.state_slots names {hint}, which the state has only with model.{hint}_hint=true")
     head_index = torch.cat([torch.arange(sl[k].start, sl[k].stop) for k in head_slots])
     head = head_cls(in_dim=map_encoder.out_dim + len(head_index), num_bins=num_bins,
                     **{k: v for k, v in m.head.items()
@@ -131,7 +132,7 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
 def _head_slots(head_cfg) -> tuple[str, ...]:
     """The state slots the head reads.  A config without ``state_slots`` (a checkpoint
     from before the knob) meant all of :data:`HEAD_SLOTS`."""
-    names = tuple(head_cfg.get("state_slots", [n for n in HEAD_SLOTS if n != "frontier"]))  # frontier came later
+    names = tuple(head_cfg.get("state_slots", [n for n in HEAD_SLOTS if n not in ("frontier", "target")]))  # later
     bad = [n for n in names if n not in HEAD_SLOTS]
     if bad:
         raise ConfigError(f"model.head.state_slots: {', '.join(map(repr, bad))} not allowed; the head may read "

@@ -143,23 +143,28 @@ def _rollouts(ev, steps: int, stride: int, seed: int) -> Dataset:
 
 def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
     """``data`` with each sample's state laid out for ``model_cfg``: where that model's state
-    ends in the frontier slot (``model.frontier_hint``) and the behaviour's did not, the slot
-    is appended, read off each sample's coarse crop as the task reads it."""
-    from mosab.mapping.frontier import FRONTIER_SLOT
+    ends in hint slots (``model.frontier_hint``, ``model.target_hint``) and the behaviour's
+    did not, they are appended, read off each sample's coarse crop as the task reads it."""
+    from mosab.mapping.frontier import FRONTIER_SLOT, target_path_closeness
     from mosab.mapping.palette import Palette
     from mosab.task.core import StateInputs
-    from mosab.task.state import state_dim
+    from mosab.task.state import state_dim, state_dim_of
 
     inputs = StateInputs.of(model_cfg)
     nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
-    if not inputs.frontier_hint or data.state.shape[1] == state_dim(nb, hist, cats, frontier=True):
+    want = state_dim_of(inputs.slots(nb, hist, cats))
+    if data.state.shape[1] == want:
         return data
-    closeness = FRONTIER_SLOT[inputs.frontier_metric]
+    if data.state.shape[1] != state_dim(nb, hist, cats):
+        raise ConfigError(f"the cached dataset's states have {data.state.shape[1]} values, the model's {want}: "
+                          "roll the dataset again with the model's hints off (a new bench.predictor.cache)")
+    closeness = [f for on, f in ((inputs.frontier_hint, FRONTIER_SLOT[inputs.frontier_metric]),
+                                 (inputs.target_hint, target_path_closeness)) if on]
     palette, extent = Palette.from_dict(cfg.obs.get("palette") or {}), float(cfg.obs.coarse_m)
-    slot = np.concatenate([closeness(data.coarse[i:i + 4096], palette, extent, nb)
-                           for i in range(0, len(data), 4096)] or [np.zeros((0, nb), np.float32)])
+    slots = [np.concatenate([f(data.coarse[i:i + 4096], palette, extent, nb) for i in range(0, len(data), 4096)]
+                            or [np.zeros((0, nb), np.float32)]) for f in closeness]
     return Dataset(**{**{f.name: getattr(data, f.name) for f in fields(data)},
-                      "state": np.concatenate([data.state, slot], 1)})
+                      "state": np.concatenate([data.state, *slots], 1)})
 
 
 def scores(pred: np.ndarray, data: Dataset, num_bins: int) -> dict:

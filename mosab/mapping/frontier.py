@@ -18,6 +18,12 @@ Two metrics (``model.frontier_metric``):
   in which that path leaves the robot's disc (radius :data:`INNER_RADIUS_M`): per
   bin, how far the nearest frontier is when the robot sets off that way. A
   frontier behind a wall lights the bin of the doorway, not the wall's.
+
+The same path reading of still-wanted targets (:func:`target_path_closeness`,
+``model.target_hint``): per bin, how far along free space the nearest pixel of a
+wanted target's colour is. The map colours only still-wanted targets so, and the
+task's found rule needs the robot near the target, so this is the way to a target
+the map already shows: what SGoLAM plans along once it has seen one.
 """
 from __future__ import annotations
 
@@ -104,21 +110,40 @@ def frontier_path_closeness(crops: np.ndarray, palette: Palette, extent_m: float
     """float32 [N, B] from uint8 [N, 3, S, S] heading-up crops covering ``extent_m``: the
     ``path`` metric. The robot's disc is passable whatever is drawn there (the robot and the
     prediction marks), and a frontier pixel inside it is left out, as in ``line``."""
-    n, _, size, _ = crops.shape
+    standable, frontier = _standable_and_frontier(crops, palette)
+    return _path_closeness(standable, frontier, extent_m, num_bins, scale_m)
+
+
+def target_path_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num_bins: int,
+                          scale_m: float = SCALE_M) -> np.ndarray:
+    """float32 [N, B]: :func:`frontier_path_closeness` with the pixels of any still-wanted
+    target's colour in place of the frontier (0 in every bin where the crop shows none)."""
+    standable = _standable_and_frontier(crops, palette)[0]
+    wanted = np.zeros_like(standable)
+    for rgb in palette.targets:
+        c = np.asarray(rgb, np.uint8)
+        wanted |= (crops[:, 0] == c[0]) & (crops[:, 1] == c[1]) & (crops[:, 2] == c[2])
+    return _path_closeness(standable, wanted, extent_m, num_bins, scale_m)
+
+
+def _path_closeness(standable: np.ndarray, goal: np.ndarray, extent_m: float, num_bins: int,
+                    scale_m: float) -> np.ndarray:
+    """Per bin, exp(-d / scale_m) of the shortest path over ``standable`` pixels to a pixel
+    4-adjacent to it in ``goal`` (bool [N, S, S] each), goal pixels in the disc left out."""
+    n, size = standable.shape[0], standable.shape[1]
     start, bins = _disc_and_bins(size, float(extent_m), int(num_bins))
     inside = start >= 0
-    standable, frontier = _standable_and_frontier(crops, palette)
     length = np.full((n, num_bins), np.inf)
-    _nearest_frontier_paths(standable | inside, frontier & ~inside, start, bins, length)
+    _nearest_goal_paths(standable | inside, goal & ~inside, start, bins, length)
     return np.exp(-length * (float(extent_m) / size) / float(scale_m)).astype(np.float32)  # 0 at inf
 
 
 @njit(cache=True)  # serial: ~1-2 ms for 64 crops, less than a parallel launch saves
-def _nearest_frontier_paths(passable, frontier, start, bins, length):
+def _nearest_goal_paths(passable, goal, start, bins, length):
     """Dijkstra over ``passable`` pixels, 8-connected (a diagonal step costs sqrt 2), from
     the robot's disc (pixels with ``start`` >= 0: their distance from the robot, in pixels);
     every pixel out of the disc carries the bin of the pixel where its path left the disc.
-    length[n, b] (pixels): to the nearest frontier pixel, a 4-neighbour of a path reached
+    length[n, b] (pixels): to the nearest goal pixel (a frontier or a target), a 4-neighbour of a path reached
     via bin b; left as it is (inf) where none is."""
     n, size = passable.shape[0], passable.shape[1]
     for e in range(n):
@@ -143,7 +168,7 @@ def _nearest_frontier_paths(passable, frontier, start, bins, length):
                     if (di == 0 and dj == 0) or a < 0 or b < 0 or a >= size or b >= size:
                         continue
                     leave = via[i, j] if via[i, j] >= 0 else bins[a, b]
-                    if di * dj == 0 and frontier[e, a, b]:
+                    if di * dj == 0 and goal[e, a, b]:
                         length[e, leave] = min(length[e, leave], d + 1.0)
                     step = d + (1.0 if di * dj == 0 else 1.4142135623730951)
                     if passable[e, a, b] and step < dist[a, b]:

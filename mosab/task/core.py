@@ -18,7 +18,7 @@ import numpy as np
 
 from mosab.errors import ConfigError
 from mosab.mapping.crops import egocentric_crops
-from mosab.mapping.frontier import FRONTIER_METRICS, FRONTIER_SLOT
+from mosab.mapping.frontier import FRONTIER_METRICS, FRONTIER_SLOT, target_path_closeness
 from mosab.mapping.palette import Palette
 from mosab.mapping.semantic_map import SemanticMap
 from mosab.sim import geodesic
@@ -70,6 +70,9 @@ class StateInputs:
     #: how the frontier slot measures distance (model.frontier_metric): "line", straight; "path",
     #: along the crop's free space, binned by the way the path leaves the robot
     frontier_metric: str = "line"
+    #: the state vector ends in the target slot (model.target_hint): per direction bin, how close
+    #: a still-wanted target on the map comes along the coarse crop's free space
+    target_hint: bool = False
 
     @classmethod
     def of(cls, model_cfg) -> StateInputs:
@@ -84,7 +87,11 @@ class StateInputs:
         if metric not in FRONTIER_METRICS:
             raise ConfigError(f"model.frontier_metric must be one of {', '.join(FRONTIER_METRICS)}, got {metric!r}")
         return cls(bool(model_cfg.get("mapped_direction", False)), seconds, frame,
-                   bool(model_cfg.get("frontier_hint", False)), metric)
+                   bool(model_cfg.get("frontier_hint", False)), metric, bool(model_cfg.get("target_hint", False)))
+
+    def slots(self, num_bins: int, history: int, num_categories: int) -> dict[str, slice]:
+        """The state vector's layout with these inputs (:mod:`mosab.task.state`)."""
+        return slots(num_bins, history, num_categories, self.frontier_hint, self.target_hint)
 
 
 class SearchTask:
@@ -310,11 +317,11 @@ class SearchTask:
     @property
     def slots(self) -> dict[str, slice]:
         """The state vector's layout for the acting model's inputs (:mod:`mosab.task.state`)."""
-        return slots(self.num_bins, self.task_cfg.history, self.task_cfg.num_categories, self.inputs.frontier_hint)
+        return self.inputs.slots(self.num_bins, self.task_cfg.history, self.task_cfg.num_categories)
 
     def state(self, coarse: np.ndarray | None = None) -> np.ndarray:
         """float32 [N, D] robot-state vector (slots documented in :mod:`mosab.task.state`);
-        ``coarse``: this step's coarse crops, if made already (the frontier slot reads them)."""
+        ``coarse``: this step's coarse crops, if made already (the frontier and target slots read them)."""
         s, h, b = self.slots, self.history, self.num_bins
         out = np.zeros((self.num_envs, state_dim_of(s)), np.float32)
         gt = self.gt_direction()
@@ -332,10 +339,13 @@ class SearchTask:
         out[:, s["collision_recent"]] = h.collisions.mean(1, keepdims=True)
         out[:, s["prev_action"]] = self.prev_action
         out[:, s["goal"]] = self.goal_vector()
-        if "frontier" in s:
+        if "frontier" in s or "target" in s:
             o = self.obs_cfg
             coarse = self.crops()[0] if coarse is None else coarse
-            out[:, s["frontier"]] = FRONTIER_SLOT[self.inputs.frontier_metric](coarse, self.palette, o.coarse_m, b)
+            if "frontier" in s:
+                out[:, s["frontier"]] = FRONTIER_SLOT[self.inputs.frontier_metric](coarse, self.palette, o.coarse_m, b)
+            if "target" in s:
+                out[:, s["target"]] = target_path_closeness(coarse, self.palette, o.coarse_m, b)
         return out
 
     def predicted_direction(self) -> np.ndarray:

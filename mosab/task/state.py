@@ -11,6 +11,7 @@
 | ``prev_action`` | 2 | the action just executed, clipped to [-1, 1] |
 | ``goal`` | C | still-wanted target categories (1 = still to find) |
 | ``frontier`` | B or 0 | with `model.frontier_hint`: per direction bin, how close the map's frontier comes in the coarse crop (:mod:`mosab.mapping.frontier`); absent otherwise |
+| ``target`` | B or 0 | with `model.target_hint`: per direction bin, how close a still-wanted target on the map comes along the coarse crop's free space (:func:`mosab.mapping.frontier.target_path_closeness`); absent otherwise |
 
 Everything but ``direction`` is computed from predictions, poses, collisions,
 actions and the goal, never from the ground truth, so the prediction head may
@@ -25,12 +26,14 @@ from __future__ import annotations
 import numpy as np
 
 
-def slots(num_bins: int = 12, history: int = 16, num_categories: int = 6, frontier: bool = False) -> dict[str, slice]:
-    """Name -> slice of each slot in the state vector (``frontier``: with the frontier slot,
-    last, so that every other slot keeps its place)."""
+def slots(num_bins: int = 12, history: int = 16, num_categories: int = 6, frontier: bool = False,
+          target: bool = False) -> dict[str, slice]:
+    """Name -> slice of each slot in the state vector (``frontier``, ``target``: with those
+    slots, last, so that every other slot keeps its place). Both are per-bin vectors."""
     dims = [("direction", num_bins), ("pred_history", history * num_bins), ("pose_var", 2), ("pred_circvar", 1),
             ("collision", 1), ("collision_recent", 1), ("prev_action", 2), ("goal", num_categories)]
     dims += [("frontier", num_bins)] if frontier else []
+    dims += [("target", num_bins)] if target else []
     out, at = {}, 0
     for name, dim in dims:
         out[name] = slice(at, at + dim)
@@ -38,8 +41,9 @@ def slots(num_bins: int = 12, history: int = 16, num_categories: int = 6, fronti
     return out
 
 
-def state_dim(num_bins: int = 12, history: int = 16, num_categories: int = 6, frontier: bool = False) -> int:
-    return state_dim_of(slots(num_bins, history, num_categories, frontier))
+def state_dim(num_bins: int = 12, history: int = 16, num_categories: int = 6, frontier: bool = False,
+              target: bool = False) -> int:
+    return state_dim_of(slots(num_bins, history, num_categories, frontier, target))
 
 
 def state_dim_of(layout: dict[str, slice]) -> int:
@@ -47,10 +51,12 @@ def state_dim_of(layout: dict[str, slice]) -> int:
     return max(s.stop for s in layout.values())
 
 
-#: Slots the prediction head may see (everything but the direction input; ``frontier`` only
-#: where the state has it, with `model.frontier_hint`).
+#: Slots the prediction head may see (everything but the direction input; ``frontier`` and
+#: ``target`` only where the state has them, with `model.frontier_hint` / `model.target_hint`).
 HEAD_SLOTS = ("pred_history", "pose_var", "pred_circvar", "collision", "collision_recent", "prev_action", "goal",
-              "frontier")
+              "frontier", "target")
+#: the per-bin slots that end the state vector where a model asks for them, in this order
+HINT_SLOTS = ("frontier", "target")
 
 
 class StateHistory:
