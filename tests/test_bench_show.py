@@ -158,7 +158,7 @@ def test_bench_predictor_contract(tmp_path):
     result = json.loads(res.stdout.strip().splitlines()[-1])
     assert result["what"] == "predictor" and result["behaviour"] == "sgolam" and result["label"] == "sight"
     assert result["train_samples"] > 0 and result["test_samples"] > 0
-    for variant in ("A_scratch", "B_frozen_encoder", "C_checkpoint_head", "D_majority", "D_mapped_bearing"):
+    for variant in ("A_scratch", "B_frozen_encoder", "C_checkpoint_head", "D_majority", "D_mapped_bearing", "D_target_path"):
         for key in ("top1", "within1", "top1_target_mapped", "top1_target_unmapped"):
             value = result[f"{variant}_{key}"]
             assert value != value or 0.0 <= value <= 1.0  # NaN only when no test sample is of that kind

@@ -12,8 +12,10 @@ policy's own rollouts (whose states differ from run to run):
    - **A** the configured encoder + head from scratch, supervised;
    - **B** a checkpoint's encoder, frozen, with a new head (with ``checkpoint=``);
    - **C** a checkpoint's head as it is (with ``checkpoint=``);
-   - **D** baselines: the most frequent training bin, and the bearing of the
-     closest target when it is on the map (else the most frequent bin);
+   - **D** baselines: the most frequent training bin, the bearing of the closest
+     target when it is on the map (else the most frequent bin), and the bin of
+     the target slot's nearest path (``model.target_hint``, read off the crop;
+     else the most frequent bin);
    - **A_mapped_only** A trained and scored on the samples with the target on
      the map only: whether the network can read the label where it is in view.
 
@@ -146,7 +148,6 @@ def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
     ends in hint slots (``model.frontier_hint``, ``model.target_hint``) and the behaviour's
     did not, they are appended, read off each sample's coarse crop as the task reads it."""
     from mosab.mapping.frontier import FRONTIER_SLOT, target_path_closeness
-    from mosab.mapping.palette import Palette
     from mosab.task.core import StateInputs
     from mosab.task.state import state_dim, state_dim_of
 
@@ -160,11 +161,19 @@ def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
                           "roll the dataset again with the model's hints off (a new bench.predictor.cache)")
     closeness = [f for on, f in ((inputs.frontier_hint, FRONTIER_SLOT[inputs.frontier_metric]),
                                  (inputs.target_hint, target_path_closeness)) if on]
-    palette, extent = Palette.from_dict(cfg.obs.get("palette") or {}), float(cfg.obs.coarse_m)
-    slots = [np.concatenate([f(data.coarse[i:i + 4096], palette, extent, nb) for i in range(0, len(data), 4096)]
-                            or [np.zeros((0, nb), np.float32)]) for f in closeness]
     return Dataset(**{**{f.name: getattr(data, f.name) for f in fields(data)},
-                      "state": np.concatenate([data.state, *slots], 1)})
+                      "state": np.concatenate([data.state, *(crop_slot(data, cfg, f) for f in closeness)], 1)})
+
+
+def crop_slot(data: Dataset, cfg, closeness) -> np.ndarray:
+    """float32 [M, B]: a hint slot (``closeness``, from :mod:`mosab.mapping.frontier`) read off
+    each sample's coarse crop as the task reads it."""
+    from mosab.mapping.palette import Palette
+
+    nb = int(cfg.world.geodesic.num_bins)
+    palette, extent = Palette.from_dict(cfg.obs.get("palette") or {}), float(cfg.obs.coarse_m)
+    return np.concatenate([closeness(data.coarse[i:i + 4096], palette, extent, nb) for i in range(0, len(data), 4096)]
+                          or [np.zeros((0, nb), np.float32)])
 
 
 def scores(pred: np.ndarray, data: Dataset, num_bins: int) -> dict:
@@ -287,8 +296,12 @@ def run(cfg) -> dict:
     behaviour_data = (train, test)
     train, test = (for_model(d, cfg, cfg.model) for d in behaviour_data)
     majority = int(np.bincount(train.label, minlength=num_bins).argmax())
+    from mosab.mapping.frontier import target_path_closeness
+
+    target = crop_slot(test, cfg, target_path_closeness)  # the way along free space to a mapped target
     variants = {"D_majority": np.full(len(test), majority),
-                "D_mapped_bearing": np.where(test.seen, test.goal_bin, majority)}
+                "D_mapped_bearing": np.where(test.seen, test.goal_bin, majority),
+                "D_target_path": np.where(target.any(1), target.argmax(1), majority)}
 
     t1 = time.perf_counter()
     model = _new_model(cfg, train, num_bins, hist, cats)
