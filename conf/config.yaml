@@ -131,6 +131,10 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   gae_lambda: 0.95
   reward_scale: 1.0
   head_mirror: false     # the head also learns from each minibatch mirrored left-right (mosab/agents/mirror.py; +ablation=head_mirror)
+  # updates at the start in which only the critic and the head learn (the PPO losses leave the shared
+  # encoder alone): the actor stays as model.init left it while the value function catches up (a
+  # cloned actor meets a random critic; Ramrakhya et al. 2023, PIRLNav). 0: off
+  actor_warmup_updates: 0
   head_replay: 0         # samples kept from earlier rollouts; each minibatch step also trains the head on as many of them (0: off; +ablation=head_replay)
   head_labels: rollout   # rollout: the head learns from the episodes in flight too | finished: only from ended ones, via the replay (+ablation=head_finished)
   bf16: auto             # bf16 autocast for the encoders: auto = where the hardware computes bf16 (CPU AMX or AVX512-BF16, CUDA), float32 elsewhere (mosab/precision.py)
@@ -162,6 +166,9 @@ bench:
     epochs: null         # supervised epochs (null: the budget's)
     lr: 5.0e-4           # Adam, for variants A and B
     save: null           # a file: variant A's encoder + head, for `model.init=<file>` (+ablation=pretrained)
+    # > 0: variant A's actor also learns the behaviour's actions (behaviour cloning: squared error of its
+    # mean action, this weight against the head's cross-entropy), and save= keeps it (+ablation=bc_init)
+    actor_weight: 0.0
     augment: none        # none | mirror: A (and B) also learn from samples mirrored left-right
     train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
     cache: null          # a folder: keep the datasets there and read them back when nothing that makes them changed

@@ -153,7 +153,8 @@ def test_bench_predictor_contract(tmp_path):
                     cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     res = run_mosab("bench", "predictor", "preset=smoke", "bench.predictor.budget=tiny", f"checkpoint={run_dir}",
-                    f"bench.predictor.save={tmp_path}/init.pt", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+                    f"bench.predictor.save={tmp_path}/init.pt", "bench.predictor.actor_weight=1.0",
+                    f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     result = json.loads(res.stdout.strip().splitlines()[-1])
     assert result["what"] == "predictor" and result["behaviour"] == "sgolam" and result["label"] == "sight"
@@ -166,7 +167,11 @@ def test_bench_predictor_contract(tmp_path):
     assert result["top1_unseen_apartments"] == result["A_scratch_top1"]
     for key in ("top1_target_mapped", "top1_target_unmapped"):
         assert key in result
-    assert result["saved"] == f"{tmp_path}/init.pt"
+    assert result["saved"] == f"{tmp_path}/init.pt" and result["actor_weight"] == 1.0
+    for actor in ("A_actor", "C_checkpoint_actor"):  # the clone's and the checkpoint's commands against SGoLAM's
+        assert result[f"{actor}_mse"] >= 0 and result[f"{actor}_mse_mean_command"] >= 0
+        turn = result[f"{actor}_turn_agree"]
+        assert turn != turn or 0.0 <= turn <= 1.0
     _check_model_init(tmp_path / "init.pt", tmp_path)
     # the bearing baseline is exact on mapped targets in straight-line reach, never worse than the majority bin there
     if result["test_target_mapped_frac"] > 0:
@@ -197,6 +202,8 @@ def _check_model_init(path, tmp_path):
     tr = Trainer(config(f"model.init={path}"), tmp_path / "a")
     for k, v in tr.model.encoder.state_dict().items():
         assert torch.equal(v, saved["encoder"][k]), k
+    for k, v in tr.model.actor.state_dict().items():  # the behaviour clone
+        assert torch.equal(v, saved["actor"][k]), k
     fresh = Trainer(config(), tmp_path / "b")
     assert not all(torch.equal(v, saved["head"][k]) for k, v in fresh.model.head.state_dict().items())
     with pytest.raises(ConfigError, match="does not match"):

@@ -45,6 +45,12 @@ class _Action:
     def init_actor(self, actor: ProbabilisticActor) -> None:
         """Set what the generic orthogonal init (mosab/agents/policy.py) leaves at zero."""
 
+    def from_env(self, command: torch.Tensor) -> torch.Tensor:
+        """The policy action whose ``to_env`` is ``command`` (clipped into the reachable
+        range): the target of behaviour cloning (``bench.predictor.actor_weight``)."""
+        raise ConfigError(f"behaviour cloning needs a continuous action (model.action=diffdrive_gaussian "
+                          f"or diffdrive_tanh), got {type(self).__name__}")
+
 
 class _Continuous(_Action):
     """``reverse=False`` (the config's default) drives forward only: the linear command
@@ -77,6 +83,16 @@ class _Continuous(_Action):
             return action
         return torch.cat([(action[..., :1] + 1.0) * 0.5, action[..., 1:]], -1)
 
+    def mean_action(self, loc: torch.Tensor) -> torch.Tensor:
+        """The policy action the distribution centres on (what behaviour cloning fits)."""
+        return loc
+
+    def from_env(self, command):
+        command = command.clamp(-1.0, 1.0)
+        if self.reverse:
+            return command
+        return torch.cat([command[..., :1].clamp(min=0.0) * 2.0 - 1.0, command[..., 1:]], -1)
+
     def actor(self, body, hidden):
         head = TensorDictModule(_ScaleParam(hidden, 2, self.log_std_init), ["actor_hidden"], ["loc", "scale"])
         return ProbabilisticActor(_seq(body, head), in_keys=["loc", "scale"], out_keys=[POLICY_ACTION],
@@ -99,6 +115,9 @@ class DiffDriveTanh(_Continuous):
 
     distribution_class = TanhNormal
     distribution_kwargs = {"low": -1.0, "high": 1.0}
+
+    def mean_action(self, loc):
+        return torch.tanh(loc)
 
 
 @register("action", "discrete")

@@ -113,18 +113,22 @@ def load_model(st: dict, task) -> SearchModel:
     return model
 
 
-def write_init(path: str | Path, model: SearchModel, meta: dict) -> Path:
-    """Save a (pre-trained) encoder and head as a ``model.init`` file."""
+def write_init(path: str | Path, model: SearchModel, meta: dict, actor: bool = False) -> Path:
+    """Save a (pre-trained) encoder and head, and with ``actor`` the actor (behaviour
+    cloning), as a ``model.init`` file."""
     from mosab import io
 
     encoder = model.head_encoder if model.head_encoder is not None else model.encoder  # the head's
     st = {"encoder": encoder.state_dict(), "head": model.head.state_dict(), "meta": dict(meta)}
+    if actor:
+        st["actor"] = model.actor.state_dict()
     return io.atomic_write(Path(path), lambda p: torch.save(st, p))
 
 
 def load_init(model: SearchModel, path: str | Path) -> dict:
-    """Initialise ``model``'s encoder and head from a ``model.init`` file (written by
-    ``mosab bench predictor bench.predictor.save=<file>``); returns its metadata."""
+    """Initialise ``model``'s encoder and head, and its actor where the file has one, from a
+    ``model.init`` file (written by ``mosab bench predictor bench.predictor.save=<file>``);
+    returns its metadata."""
     path = Path(path).expanduser()
     if not path.is_file():
         raise ConfigError(f"model.init {str(path)!r} not found; write one with `mosab bench predictor preset=cpu "
@@ -136,6 +140,8 @@ def load_init(model: SearchModel, path: str | Path) -> dict:
     targets = [("encoder", model.encoder), ("head", model.head)]
     if model.head_encoder is not None:  # the pre-train starts both encoders
         targets.append(("encoder", model.head_encoder))
+    if "actor" in st:  # behaviour cloning (bench.predictor.actor_weight)
+        targets.append(("actor", model.actor))
     for name, module in targets:
         have = {k: tuple(v.shape) for k, v in module.state_dict().items()}
         got = {k: tuple(v.shape) for k, v in st[name].items()}

@@ -59,6 +59,7 @@ class Dataset:
     goal_bin: np.ndarray  # int64 [M]: bearing bin of the closest remaining target
     seen: np.ndarray  # bool [M]: that target is on the map
     pred_episode: np.ndarray  # bool [M]
+    action: np.ndarray  # float32 [M, 2]: the behaviour's env command (before action_noise)
 
     def __len__(self) -> int:
         return len(self.label)
@@ -98,6 +99,7 @@ def collect(cfg, split: str, steps: int, stride: int, seed: int) -> Dataset:
     by_checkpoint = str(p.behaviour) == "checkpoint"  # otherwise checkpoint= only adds variants B and C
     key = {k: ev.get(k) for k in ("scenes", "world", "task", "obs")}
     key.update(behaviour=str(p.behaviour), action_noise=float(p.action_noise), steps=steps, stride=stride, seed=seed,
+               layout=2,  # 2: with the behaviour's actions
                checkpoint=ev.get("checkpoint") if by_checkpoint else None, model=ev.model if by_checkpoint else None)
     digest = hashlib.sha1(json.dumps(OmegaConf.to_container(OmegaConf.create(key)), sort_keys=True,
                                      default=str).encode()).hexdigest()[:16]
@@ -120,7 +122,7 @@ def _rollouts(ev, steps: int, stride: int, seed: int) -> Dataset:
     noise = float(p.action_noise)
     keys = ("coarse_map", "fine_map", "state", "waypoint_bin", "goal_bin", "target_seen")
     parts: dict[str, list] = {k: [] for k in keys}
-    kinds = []
+    kinds, commands = [], []
     task.reset(np.arange(task.num_envs))
     agent.reset(task, np.arange(task.num_envs))
     for t in range(steps):
@@ -130,6 +132,8 @@ def _rollouts(ev, steps: int, stride: int, seed: int) -> Dataset:
                 parts[k].append(obs[k])
             kinds.append(task.pred_episode.copy())
         actions, prediction = agent.act(task, obs if agent.needs_observation else None)
+        if t % stride == 0:
+            commands.append(np.asarray(actions, np.float32).copy())
         if noise > 0:
             actions = np.clip(actions + noise * rng.standard_normal(actions.shape), -1.0, 1.0)
         _, terminated, truncated, _ = task.step(actions, prediction)
@@ -140,7 +144,7 @@ def _rollouts(ev, steps: int, stride: int, seed: int) -> Dataset:
     cat = {k: np.concatenate(v) for k, v in parts.items()}
     return Dataset(cat["coarse_map"], cat["fine_map"], cat["state"].astype(np.float32),
                    cat["waypoint_bin"].astype(np.int64), cat["goal_bin"].astype(np.int64),
-                   cat["target_seen"].astype(bool), np.concatenate(kinds))
+                   cat["target_seen"].astype(bool), np.concatenate(kinds), np.concatenate(commands))
 
 
 def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
@@ -188,19 +192,30 @@ def scores(pred: np.ndarray, data: Dataset, num_bins: int) -> dict:
 
 
 class _Net(torch.nn.Module):
-    """Encoder + head as one module (the head reads map features and its state slots)."""
+    """Encoder + head as one module (the head reads map features and its state slots);
+    the actor too, for behaviour cloning, where it shares the head's encoder."""
 
     def __init__(self, model):
         super().__init__()
         enc = model.head_encoder if model.head_encoder is not None else model.encoder  # what the head reads
         self.encoder, self.head = enc.module, model.head
+        self.actor = model.actor if model.head_encoder is None else None
+        self.action = model.action
         self.register_buffer("head_index", model.head_index, persistent=False)
 
     def features(self, coarse, fine):
         return self.encoder(coarse, fine).float()
 
-    def forward(self, coarse, fine, state):
-        return self.head(torch.cat([self.features(coarse, fine), state[:, self.head_index]], -1)).float()
+    def forward(self, coarse, fine, state, feat=None):
+        feat = self.features(coarse, fine) if feat is None else feat
+        return self.head(torch.cat([feat, state[:, self.head_index]], -1)).float()
+
+    def action_mean(self, feat, state):
+        """The policy action the actor centres on for these map features and states."""
+        from tensordict import TensorDict
+
+        td = self.actor.get_dist_params(TensorDict({"map_feat": feat, "state": state}, batch_size=[len(state)]))
+        return self.action.mean_action(td["loc"].float())
 
 
 def _batches(data: Dataset, idx: np.ndarray, size: int):
@@ -209,23 +224,49 @@ def _batches(data: Dataset, idx: np.ndarray, size: int):
     for b in np.array_split(idx, max(1, math.ceil(len(idx) / size))):
         yield (scale_maps(torch.from_numpy(data.coarse[b]), torch.bfloat16),
                scale_maps(torch.from_numpy(data.fine[b]), torch.bfloat16),
-               torch.from_numpy(data.state[b]), torch.from_numpy(data.label[b]), torch.from_numpy(data.seen[b]))
+               torch.from_numpy(data.state[b]), torch.from_numpy(data.label[b]), torch.from_numpy(data.seen[b]),
+               torch.from_numpy(data.action[b]))
 
 
 def _predict(net, data: Dataset, features_only: bool = False) -> np.ndarray:
     net.eval()
     out = []
     with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
-        for coarse, fine, state, _, _ in _batches(data, np.arange(len(data)), 512):
+        for coarse, fine, state, *_ in _batches(data, np.arange(len(data)), 512):
             out.append(net.features(coarse, fine) if features_only else net(coarse, fine, state).argmax(-1))
     return torch.cat(out).float().numpy() if features_only else torch.cat(out).numpy()
 
 
+def _predict_actions(net, data: Dataset) -> np.ndarray:
+    """float32 [M, 2]: the env command of the actor's mean action on each sample."""
+    net.eval()
+    out = []
+    with torch.no_grad():
+        for coarse, fine, state, *_ in _batches(data, np.arange(len(data)), 512):
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                feat = net.features(coarse, fine)
+            out.append(net.action.to_env(net.action_mean(feat, state)))
+    return torch.cat(out).numpy()
+
+
+def action_scores(pred: np.ndarray, data: Dataset, prefix: str) -> dict:
+    """How close an actor's commands come to the behaviour's: mean squared error per
+    component, that of the behaviour's mean command (the baseline), and how often the
+    turn goes the same way where the behaviour turns (|w| > 0.2)."""
+    turning = np.abs(data.action[:, 1]) > 0.2
+    return {f"{prefix}_mse": round(float(((pred - data.action) ** 2).mean()), 4),
+            f"{prefix}_mse_mean_command": round(float(((data.action.mean(0) - data.action) ** 2).mean()), 4),
+            f"{prefix}_turn_agree": round(float((np.sign(pred[turning, 1]) == np.sign(data.action[turning, 1])).mean()),
+                                          4) if turning.any() else float("nan")}
+
+
 def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None,
-                     mirror: tuple[int, int, int] | None = None) -> float:
+                     mirror: tuple[int, int, int] | None = None, actor_weight: float = 0.0) -> float:
     """Cross-entropy on the labels (``params``: what to train, default all).  With
     ``mirror=(num_bins, history, num_categories)`` each sample is mirrored
-    left-right with probability 1/2 (:mod:`mosab.agents.mirror`)."""
+    left-right with probability 1/2 (:mod:`mosab.agents.mirror`).  With
+    ``actor_weight`` > 0 the actor's mean action also fits the behaviour's
+    (behaviour cloning: squared error in the policy's action space, that weight)."""
     from mosab.agents import mirror as mir
 
     gen = torch.Generator().manual_seed(seed)
@@ -234,16 +275,21 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
     loss = torch.zeros(())
     for _ in range(epochs):
         order = torch.randperm(len(data), generator=gen).numpy()
-        for coarse, fine, state, label, seen in _batches(data, order, 256):
+        for coarse, fine, state, label, seen, command in _batches(data, order, 256):
             if mirror is not None:
                 flip = torch.rand(len(label), generator=gen) < 0.5
                 coarse = torch.where(flip[:, None, None, None], mir.mirror_maps(coarse), coarse)
                 fine = torch.where(flip[:, None, None, None], mir.mirror_maps(fine), fine)
                 state = torch.where(flip[:, None], mir.mirror_state(state, *mirror), state)
                 label = torch.where(flip, mir.mirror_label(label, mirror[0]), label)
+                command = torch.where(flip[:, None], command * torch.tensor([1.0, -1.0]), command)  # turns swap
             with torch.autocast("cpu", dtype=torch.bfloat16):
-                logits = net(coarse, fine, state)
+                feat = net.features(coarse, fine)
+                logits = net(coarse, fine, state, feat)
             loss = net.head.loss(logits.float(), {"waypoint_bin": label, "target_seen": seen}).mean()
+            if actor_weight > 0:
+                target = net.action.from_env(command)
+                loss = loss + actor_weight * ((net.action_mean(feat, state) - target) ** 2).sum(-1).mean()
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -272,6 +318,15 @@ def run(cfg) -> dict:
     augment = str(p.get("augment", "none"))
     if augment not in AUGMENTS:
         raise ConfigError(f"bench.predictor.augment must be one of {', '.join(AUGMENTS)}, got {augment!r}")
+    actor_weight = float(p.get("actor_weight", 0.0) or 0.0)
+    if actor_weight < 0:
+        raise ConfigError(f"bench.predictor.actor_weight must be >= 0 (0: no behaviour cloning), got {actor_weight}")
+    if actor_weight > 0 and str(p.behaviour) in ("random", "checkpoint"):
+        raise ConfigError(f"bench.predictor.actor_weight clones the behaviour's actions: use behaviour=sgolam or "
+                          f"oracle, got {p.behaviour}")
+    if actor_weight > 0 and str(cfg.model.head.get("encoder", "shared")) != "shared":
+        raise ConfigError("bench.predictor.actor_weight trains the actor on the head's encoder: needs "
+                          "model.head.encoder=shared")
     if cfg.model.head.name != "waypoint_bins":
         raise ConfigError(f"bench predictor scores the 12-bin label: needs head=waypoint_bins, got {cfg.model.head.name}")
     set_threads(int(cfg.train.threads))
@@ -290,7 +345,7 @@ def run(cfg) -> dict:
                  "train_target_mapped_frac": round(float(train.seen.mean()), 4),
                  "test_target_mapped_frac": round(float(test.seen.mean()), 4),
                  "train_env_steps": train_steps * int(cfg.world.num_envs), "epochs": epochs,
-                 "augment": str(p.get("augment", "none")),
+                 "augment": str(p.get("augment", "none")), "actor_weight": actor_weight,
                  "train_scenes": int(p.train_scenes if p.get("train_scenes") is not None else cfg.scenes.num_scenes)}
 
     behaviour_data = (train, test)
@@ -307,13 +362,19 @@ def run(cfg) -> dict:
     model = _new_model(cfg, train, num_bins, hist, cats)
     net = _Net(model).to(memory_format=torch.channels_last)
     mirror = (num_bins, hist, cats) if augment == "mirror" else None
-    train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror)
+    if actor_weight > 0:
+        model.action.from_env(torch.zeros(1, 2))  # a clear error for an action that cannot be cloned
+    train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror, actor_weight=actor_weight)
     if p.get("save"):
         from mosab.agents.checkpoint_io import write_init
 
         write_init(p.save, model, {"behaviour": str(p.behaviour), "budget": str(p.budget), "epochs": epochs,
-                                   "pretrain_env_steps": out["train_env_steps"], "label": out["label"]})
+                                   "pretrain_env_steps": out["train_env_steps"], "label": out["label"],
+                                   "action_noise": float(p.action_noise), "actor_weight": actor_weight},
+                   actor=actor_weight > 0)
         out["saved"] = str(p.save)
+    if actor_weight > 0:
+        out.update(action_scores(_predict_actions(net, test), test, "A_actor"))
     variants["A_scratch"] = _predict(net, test)
     out["A_train_top1"] = scores(_predict(net, train), train, num_bins)["top1"]
     t_a = time.perf_counter() - t1
@@ -336,6 +397,8 @@ def run(cfg) -> dict:
         ck.modules().load_state_dict(st["model"])
         ck_net = _Net(ck).to(memory_format=torch.channels_last)
         variants["C_checkpoint_head"] = _predict(ck_net, test)
+        if ck_net.actor is not None and ck.action.dim == 2:  # how close it drives to the behaviour
+            out.update(action_scores(_predict_actions(ck_net, test), test, "C_checkpoint_actor"))
         # B: its encoder frozen, a new head of the same shape trained on its features
         fresh = _new_model(ck_cfg, train, num_bins, hist, cats).head
         ck_net.head = fresh

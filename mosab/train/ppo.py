@@ -105,6 +105,8 @@ class Trainer:
         self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
         self.head_mirror = bool(t.get("head_mirror", False)) and self.model.head is not None
         self.head_replay = self._head_replay(int(t.get("head_replay", 0)), int(t.minibatch), int(cfg.seed))
+        if int(t.get("actor_warmup_updates", 0)) < 0:
+            raise ConfigError(f"train.actor_warmup_updates must be >= 0 updates (0: off), got {t.actor_warmup_updates}")
         self.head_finished = self._head_finished(str(t.get("head_labels", "rollout")))
         self.env_steps, self.updates = 0, 0
         self.best_score = -math.inf
@@ -178,6 +180,7 @@ class Trainer:
         raw = batch.exclude("next").reshape(-1)
         flat = self._scaled_maps(raw.clone(False))
         replay = self.head_replay is not None and len(self.head_replay) > 0
+        warmup = self.updates < int(t.get("actor_warmup_updates", 0))  # the critic catches up; the actor waits
         sums: dict[str, float] = {}
         count = 0
         for _ in range(int(t.epochs)):
@@ -188,9 +191,9 @@ class Trainer:
                 with self._autocast():
                     m.encoder(mb)
                 feat = mb["map_feat"].float()
-                mb["map_feat"] = feat
+                mb["map_feat"] = feat.detach() if warmup else feat
                 lv = self.loss(mb)
-                loss = sum(lv[k] for k in LOSS_KEYS)
+                loss = lv["loss_critic"] if warmup else sum(lv[k] for k in LOSS_KEYS)
                 l_pred = None
                 if self.head_finished is not None:  # only samples of ended episodes, all from the replay
                     l_pred = self._replay_head_loss() if replay else None

@@ -1,0 +1,94 @@
+"""Behaviour cloning (+ablation=bc_init): the action's inverse, the clone's fit on data with
+a known answer, and the warm-up in which PPO leaves the cloned actor alone."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_module
+
+from mosab.agents.actions import DiffDriveGaussian, DiffDriveTanh, Discrete
+from mosab.errors import ConfigError
+from mosab.eval import predictor
+from mosab.task.core import StateInputs
+from mosab.task.state import state_dim_of
+from mosab.train.ppo import Trainer
+
+
+def config(*overrides: str):
+    with initialize_config_module("mosab.conf", version_base="1.3"):
+        return compose("config", overrides=["command=train", "preset=smoke", *overrides])
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_from_env_inverts_to_env_on_every_reachable_command(reverse):
+    action = DiffDriveGaussian(reverse=reverse)
+    command = torch.rand(200, 2, generator=torch.Generator().manual_seed(0)) * 2 - 1
+    if not reverse:
+        command[:, 0] = command[:, 0].abs()  # forward only: the linear command is in [0, 1]
+    torch.testing.assert_close(action.to_env(action.from_env(command)), command)
+    if not reverse:  # a command it cannot give (reversing) is cloned as the nearest it can: a stop
+        torch.testing.assert_close(action.to_env(action.from_env(torch.tensor([[-0.5, 0.3]]))),
+                                   torch.tensor([[0.0, 0.3]]))
+
+
+def test_the_tanh_action_centres_on_the_squashed_mean_and_discrete_actions_cannot_be_cloned():
+    loc = torch.tensor([[0.0, 3.0], [-3.0, 0.5]])
+    torch.testing.assert_close(DiffDriveTanh().mean_action(loc), torch.tanh(loc))
+    with pytest.raises(ConfigError, match="continuous action"):
+        Discrete().from_env(torch.zeros(1, 2))
+
+
+def _turn_dataset(cfg, n: int, seed: int) -> predictor.Dataset:
+    """Crops lit on the left or the right half; the behaviour turns towards the lit side at
+    0.8 and drives at 0.5. The state is noise: only the map says which way to turn."""
+    rng = np.random.default_rng(seed)
+    s_c, s_f = int(cfg.obs.coarse_px), int(cfg.obs.fine_px)
+    left = rng.random(n) < 0.5
+    coarse = np.zeros((n, 3, s_c, s_c), np.uint8)
+    coarse[left, :, :, : s_c // 2] = 255
+    coarse[~left, :, :, s_c // 2:] = 255
+    fine = np.zeros((n, 3, s_f, s_f), np.uint8)
+    nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
+    dim = state_dim_of(StateInputs.of(cfg.model).slots(nb, hist, cats))
+    action = np.stack([np.full(n, 0.5), np.where(left, 0.8, -0.8)], 1).astype(np.float32)
+    return predictor.Dataset(coarse, fine, rng.standard_normal((n, dim)).astype(np.float32) * 0.1,
+                             rng.integers(0, nb, n), np.zeros(n, np.int64), np.zeros(n, bool), np.zeros(n, bool),
+                             action)
+
+
+def test_behaviour_cloning_learns_the_turn_the_map_shows():
+    cfg = config()
+    nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
+    train, test = _turn_dataset(cfg, 512, 0), _turn_dataset(cfg, 256, 1)
+    torch.manual_seed(0)
+    net = predictor._Net(predictor._new_model(cfg, train, nb, hist, cats))
+    before = predictor.action_scores(predictor._predict_actions(net, test), test, "bc")
+    predictor.train_supervised(net, train, epochs=6, lr=2e-3, seed=0, actor_weight=1.0)
+    after = predictor.action_scores(predictor._predict_actions(net, test), test, "bc")
+    assert after["bc_turn_agree"] > 0.95 and before["bc_turn_agree"] < 0.9
+    assert after["bc_mse"] < 0.1 * after["bc_mse_mean_command"]  # the baseline: SGoLAM's mean command, 0.32
+    # without the actor's term the actor is left as it was
+    torch.manual_seed(0)
+    plain = predictor._Net(predictor._new_model(cfg, train, nb, hist, cats))
+    start = {k: v.clone() for k, v in plain.actor.state_dict().items()}
+    predictor.train_supervised(plain, train, epochs=1, lr=2e-3, seed=0)
+    assert all(torch.equal(v, start[k]) for k, v in plain.actor.state_dict().items())
+
+
+def test_the_warm_up_trains_the_critic_and_leaves_the_actor_as_it_was(tmp_path):
+    tr = Trainer(config("train.actor_warmup_updates=1", "train.epochs=1"), tmp_path / "a")
+    actor0 = {k: v.clone() for k, v in tr.model.actor.state_dict().items()}
+    critic0 = {k: v.clone() for k, v in tr.model.critic.state_dict().items()}
+    batch = tr.collect()
+    tr.advantages(batch)
+    tr.update(batch)
+    assert all(torch.equal(v, actor0[k]) for k, v in tr.model.actor.state_dict().items())
+    assert not all(torch.equal(v, critic0[k]) for k, v in tr.model.critic.state_dict().items())
+    tr.updates += 1  # the warm-up is over: PPO moves the actor
+    batch = tr.collect()
+    tr.advantages(batch)
+    tr.update(batch)
+    assert not all(torch.equal(v, actor0[k]) for k, v in tr.model.actor.state_dict().items())
+    with pytest.raises(ConfigError, match="actor_warmup_updates must be >= 0"):
+        Trainer(config("train.actor_warmup_updates=-1"), tmp_path / "b")
