@@ -92,3 +92,21 @@ def test_the_warm_up_trains_the_critic_and_leaves_the_actor_as_it_was(tmp_path):
     assert not all(torch.equal(v, actor0[k]) for k, v in tr.model.actor.state_dict().items())
     with pytest.raises(ConfigError, match="actor_warmup_updates must be >= 0"):
         Trainer(config("train.actor_warmup_updates=-1"), tmp_path / "b")
+
+
+@pytest.mark.parametrize("fusion", ["late", "early"])
+def test_silenced_state_inputs_do_not_move_the_actor_until_ppo_trains_them(fusion):
+    from mosab.agents.policy import FusionBody
+
+    body = FusionBody(map_dim=8, state_dim=6, direction=None, hidden=16, fusion=fusion, map_proj=4)
+    body.silence_state(torch.tensor([1, 4]))
+    feat, state = torch.randn(3, 8), torch.randn(3, 6)
+    moved = state.clone()
+    moved[:, [1, 4]] += 5.0
+    torch.testing.assert_close(body(feat, moved), body(feat, state))
+    other = state.clone()
+    other[:, 2] += 5.0
+    assert not torch.allclose(body(feat, other), body(feat, state))
+    body(feat, moved).sum().backward()  # the silenced weights still learn
+    first = body.state_branch[0] if fusion == "late" else body.out[0]
+    assert first.weight.grad[:, -6:][:, [1, 4]].abs().sum() > 0

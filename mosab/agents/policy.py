@@ -30,7 +30,7 @@ class FusionBody(nn.Module):
                  fusion: str = "late", map_proj: int = 32):
         super().__init__()
         self.direction = direction  # zeroed when the policy must not see a direction input
-        self.fusion = fusion
+        self.fusion, self.state_branch_dim = fusion, state_dim
         if fusion == "late":
             self.map_branch = nn.Sequential(nn.Linear(map_dim, map_proj), nn.LayerNorm(map_proj), nn.Tanh())
             self.state_branch = nn.Sequential(nn.Linear(state_dim, hidden), nn.Tanh(), nn.Linear(hidden, hidden),
@@ -41,6 +41,16 @@ class FusionBody(nn.Module):
                                      nn.Tanh())
         else:
             raise ConfigError(f"model.fusion must be 'late' or 'early', got {fusion!r}")
+
+    @torch.no_grad()
+    def silence_state(self, columns: torch.Tensor) -> None:
+        """Zero the first layer's weights on these state columns: inputs a behaviour clone's data
+        held constant (SGoLAM makes no predictions) then do not move the clone when PPO fills
+        them; their weights still get gradients, so PPO can learn to read them."""
+        if self.fusion == "late":
+            self.state_branch[0].weight[:, columns] = 0.0
+        else:
+            self.out[0].weight[:, self.out[0].in_features - self.state_branch_dim + columns] = 0.0
 
     def forward(self, map_feat: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         if self.direction is not None:

@@ -363,7 +363,12 @@ def run(cfg) -> dict:
     net = _Net(model).to(memory_format=torch.channels_last)
     mirror = (num_bins, hist, cats) if augment == "mirror" else None
     if actor_weight > 0:
+        from mosab.agents.policy import FusionBody
+
         model.action.from_env(torch.zeros(1, 2))  # a clear error for an action that cannot be cloned
+        constant = torch.from_numpy(np.flatnonzero(train.state.std(0) < 1e-6))  # e.g. SGoLAM's empty predictions
+        next(m for m in model.actor.modules() if isinstance(m, FusionBody)).silence_state(constant)
+        out["A_actor_silenced_inputs"] = len(constant)
     train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror, actor_weight=actor_weight)
     if p.get("save"):
         from mosab.agents.checkpoint_io import write_init
