@@ -195,8 +195,9 @@ class _Net(torch.nn.Module):
     """Encoder + head as one module (the head reads map features and its state slots);
     the actor too, for behaviour cloning, where it shares the head's encoder."""
 
-    def __init__(self, model):
+    def __init__(self, model, bf16: bool = False):
         super().__init__()
+        self.bf16 = bf16  # autocast where the hardware computes bf16 (train.bf16; emulated it is ~13x slower)
         enc = model.head_encoder if model.head_encoder is not None else model.encoder  # what the head reads
         self.encoder, self.head = enc.module, model.head
         self.actor = model.actor if model.head_encoder is None else None
@@ -205,6 +206,9 @@ class _Net(torch.nn.Module):
 
     def features(self, coarse, fine):
         return self.encoder(coarse, fine).float()
+
+    def autocast(self):
+        return torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16)
 
     def forward(self, coarse, fine, state, feat=None):
         feat = self.features(coarse, fine) if feat is None else feat
@@ -218,12 +222,13 @@ class _Net(torch.nn.Module):
         return self.action.mean_action(td["loc"].float())
 
 
-def _batches(data: Dataset, idx: np.ndarray, size: int):
+def _batches(data: Dataset, idx: np.ndarray, size: int, bf16: bool):
     from mosab.agents.encoders import scale_maps
 
+    dtype = torch.bfloat16 if bf16 else torch.float32
     for b in np.array_split(idx, max(1, math.ceil(len(idx) / size))):
-        yield (scale_maps(torch.from_numpy(data.coarse[b]), torch.bfloat16),
-               scale_maps(torch.from_numpy(data.fine[b]), torch.bfloat16),
+        yield (scale_maps(torch.from_numpy(data.coarse[b]), dtype),
+               scale_maps(torch.from_numpy(data.fine[b]), dtype),
                torch.from_numpy(data.state[b]), torch.from_numpy(data.label[b]), torch.from_numpy(data.seen[b]),
                torch.from_numpy(data.action[b]))
 
@@ -231,8 +236,8 @@ def _batches(data: Dataset, idx: np.ndarray, size: int):
 def _predict(net, data: Dataset, features_only: bool = False) -> np.ndarray:
     net.eval()
     out = []
-    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
-        for coarse, fine, state, *_ in _batches(data, np.arange(len(data)), 512):
+    with torch.no_grad(), net.autocast():
+        for coarse, fine, state, *_ in _batches(data, np.arange(len(data)), 512, net.bf16):
             out.append(net.features(coarse, fine) if features_only else net(coarse, fine, state).argmax(-1))
     return torch.cat(out).float().numpy() if features_only else torch.cat(out).numpy()
 
@@ -242,8 +247,8 @@ def _predict_actions(net, data: Dataset) -> np.ndarray:
     net.eval()
     out = []
     with torch.no_grad():
-        for coarse, fine, state, *_ in _batches(data, np.arange(len(data)), 512):
-            with torch.autocast("cpu", dtype=torch.bfloat16):
+        for coarse, fine, state, *_ in _batches(data, np.arange(len(data)), 512, net.bf16):
+            with net.autocast():
                 feat = net.features(coarse, fine)
             out.append(net.action.to_env(net.action_mean(feat, state)))
     return torch.cat(out).numpy()
@@ -275,7 +280,7 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
     loss = torch.zeros(())
     for _ in range(epochs):
         order = torch.randperm(len(data), generator=gen).numpy()
-        for coarse, fine, state, label, seen, command in _batches(data, order, 256):
+        for coarse, fine, state, label, seen, command in _batches(data, order, 256, net.bf16):
             if mirror is not None:
                 flip = torch.rand(len(label), generator=gen) < 0.5
                 coarse = torch.where(flip[:, None, None, None], mir.mirror_maps(coarse), coarse)
@@ -283,7 +288,7 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
                 state = torch.where(flip[:, None], mir.mirror_state(state, *mirror), state)
                 label = torch.where(flip, mir.mirror_label(label, mirror[0]), label)
                 command = torch.where(flip[:, None], command * torch.tensor([1.0, -1.0]), command)  # turns swap
-            with torch.autocast("cpu", dtype=torch.bfloat16):
+            with net.autocast():
                 feat = net.features(coarse, fine)
                 logits = net(coarse, fine, state, feat)
             loss = net.head.loss(logits.float(), {"waypoint_bin": label, "target_seen": seen}).mean()
@@ -330,6 +335,9 @@ def run(cfg) -> dict:
     if cfg.model.head.name != "waypoint_bins":
         raise ConfigError(f"bench predictor scores the 12-bin label: needs head=waypoint_bins, got {cfg.model.head.name}")
     set_threads(int(cfg.train.threads))
+    from mosab.precision import use_bf16
+
+    bf16 = use_bf16(cfg.train.bf16)
     torch.manual_seed(int(cfg.seed))
     train_steps, test_steps, stride, epochs = BUDGETS[str(p.budget)]
     epochs = int(p.epochs) if p.get("epochs") is not None else epochs
@@ -360,7 +368,7 @@ def run(cfg) -> dict:
 
     t1 = time.perf_counter()
     model = _new_model(cfg, train, num_bins, hist, cats)
-    net = _Net(model).to(memory_format=torch.channels_last)
+    net = _Net(model, bf16).to(memory_format=torch.channels_last)
     mirror = (num_bins, hist, cats) if augment == "mirror" else None
     if actor_weight > 0:
         from mosab.agents.policy import FusionBody
@@ -386,7 +394,7 @@ def run(cfg) -> dict:
     if train.seen.any() and test.seen.any():  # capacity: can it read the label where the target is in view?
         mapped_train, mapped_test = train.subset(train.seen), test.subset(test.seen)
         torch.manual_seed(seed)
-        mapped_net = _Net(_new_model(cfg, train, num_bins, hist, cats)).to(memory_format=torch.channels_last)
+        mapped_net = _Net(_new_model(cfg, train, num_bins, hist, cats), bf16).to(memory_format=torch.channels_last)
         train_supervised(mapped_net, mapped_train, epochs, float(p.lr), seed, mirror=mirror)
         for k, v in scores(_predict(mapped_net, mapped_test), mapped_test, num_bins).items():
             if k.endswith("_target_mapped"):
@@ -400,7 +408,7 @@ def run(cfg) -> dict:
         train, test = (for_model(d, cfg, ck_cfg.model) for d in behaviour_data)
         ck = _new_model(ck_cfg, train, num_bins, hist, cats)
         ck.modules().load_state_dict(st["model"])
-        ck_net = _Net(ck).to(memory_format=torch.channels_last)
+        ck_net = _Net(ck, bf16).to(memory_format=torch.channels_last)
         variants["C_checkpoint_head"] = _predict(ck_net, test)
         if ck_net.actor is not None and ck.action.dim == 2:  # how close it drives to the behaviour
             out.update(action_scores(_predict_actions(ck_net, test), test, "C_checkpoint_actor"))
