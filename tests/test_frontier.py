@@ -107,7 +107,8 @@ def test_the_predictor_benchmark_appends_the_frontier_slot_a_model_reads():
     coarse = np.concatenate([l_corridor(pal), np.zeros((1, 3, SIZE, SIZE), np.uint8)])
     m = len(coarse)
     data = Dataset(coarse, np.zeros((m, 3, 48, 48), np.uint8), np.ones((m, state_mod.state_dim()), np.float32),
-                   np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, bool), np.zeros(m, bool))
+                   np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, bool), np.zeros(m, bool),
+                   np.zeros((m, 2), np.float32))
     cfg = OmegaConf.create({"world": {"geodesic": {"num_bins": 12}}, "task": {"history": 16, "num_categories": 6},
                             "obs": {"coarse_m": EXTENT, "palette": {}}})
     assert for_model(data, cfg, {"frontier_hint": False}) is data

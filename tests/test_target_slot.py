@@ -102,7 +102,8 @@ def test_the_predictor_benchmark_appends_the_hint_slots_a_model_reads():
     paint(coarse[0], (np.abs(AHEAD) < 0.4) & (LEFT < -2.0) & (LEFT > -2.6), pal.targets[1])
     m = len(coarse)
     data = Dataset(coarse, np.zeros((m, 3, 48, 48), np.uint8), np.ones((m, state_mod.state_dim()), np.float32),
-                   np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, bool), np.zeros(m, bool))
+                   np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, bool), np.zeros(m, bool),
+                   np.zeros((m, 2), np.float32))
     cfg = OmegaConf.create({"world": {"geodesic": {"num_bins": 12}}, "task": {"history": 16, "num_categories": 6},
                             "obs": {"coarse_m": EXTENT, "palette": {}}})
     both = {"frontier_hint": True, "frontier_metric": "path", "target_hint": True}

@@ -321,8 +321,8 @@ def test_a_head_config_without_state_slots_reads_every_allowed_slot():
     from mosab.agents.policy import _head_slots
     from mosab.task.state import HEAD_SLOTS
 
-    assert _head_slots(OmegaConf.create({"name": "waypoint_bins"})) == HEAD_SLOTS[:-1]  # all but frontier, newer
-    assert HEAD_SLOTS[-1] == "frontier"
+    assert _head_slots(OmegaConf.create({"name": "waypoint_bins"})) == HEAD_SLOTS[:-2]  # all but the newer hints
+    assert HEAD_SLOTS[-2:] == ("frontier", "target")
     assert _head_slots(OmegaConf.create({"state_slots": ["goal", "collision"]})) == ("collision", "goal")
 
 
