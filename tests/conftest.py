@@ -26,3 +26,17 @@ def mosab():
 
 
 needs_igibson = pytest.mark.skipif(not SHARED_SCENES.is_dir(), reason="../shared/scenes/igibson not present")
+
+
+def crops_dataset(coarse):
+    """A predictor-benchmark dataset of these coarse crops: blank fine crops, a state of ones
+    without hint slots, every label and flag zero (what `for_model` reads off the crops)."""
+    import numpy as np
+
+    from mosab.eval.predictor import Dataset
+    from mosab.task.state import state_dim
+
+    m = len(coarse)
+    return Dataset(coarse, np.zeros((m, 3, 48, 48), np.uint8), np.ones((m, state_dim()), np.float32),
+                   np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, bool), np.zeros(m, bool),
+                   np.zeros((m, 2), np.float32))

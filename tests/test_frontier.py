@@ -14,6 +14,7 @@ from mosab.task import state as state_mod
 from mosab.task.core import StateInputs
 from mosab.task.episodes import Episode
 
+from conftest import crops_dataset
 from test_task import drive, room, task_in
 
 SIZE, EXTENT = 64, 14.784
@@ -101,14 +102,11 @@ def test_a_frontier_no_path_reaches_is_left_out_by_the_path_metric_only():
 def test_the_predictor_benchmark_appends_the_frontier_slot_a_model_reads():
     from omegaconf import OmegaConf
 
-    from mosab.eval.predictor import Dataset, for_model
+    from mosab.eval.predictor import for_model
 
     pal = Palette()
     coarse = np.concatenate([l_corridor(pal), np.zeros((1, 3, SIZE, SIZE), np.uint8)])
-    m = len(coarse)
-    data = Dataset(coarse, np.zeros((m, 3, 48, 48), np.uint8), np.ones((m, state_mod.state_dim()), np.float32),
-                   np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, bool), np.zeros(m, bool),
-                   np.zeros((m, 2), np.float32))
+    m, data = len(coarse), crops_dataset(coarse)
     cfg = OmegaConf.create({"world": {"geodesic": {"num_bins": 12}}, "task": {"history": 16, "num_categories": 6},
                             "obs": {"coarse_m": EXTENT, "palette": {}}})
     assert for_model(data, cfg, {"frontier_hint": False}) is data

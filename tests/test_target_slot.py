@@ -15,6 +15,7 @@ from mosab.task import state as state_mod
 from mosab.task.core import StateInputs
 from mosab.task.episodes import Episode
 
+from conftest import crops_dataset
 from test_frontier import AHEAD, EXTENT, LEFT, PIXEL, SIZE, paint
 from test_task import drive, room, task_in
 
@@ -94,16 +95,13 @@ def test_the_mirrored_state_mirrors_both_hint_slots():
 
 
 def test_the_predictor_benchmark_appends_the_hint_slots_a_model_reads():
-    from mosab.eval.predictor import Dataset, for_model
+    from mosab.eval.predictor import for_model
 
     pal = Palette()
     coarse = walled(pal, 2)
     paint(coarse[0], np.hypot(AHEAD, LEFT) < 3.0, pal.free)
     paint(coarse[0], (np.abs(AHEAD) < 0.4) & (LEFT < -2.0) & (LEFT > -2.6), pal.targets[1])
-    m = len(coarse)
-    data = Dataset(coarse, np.zeros((m, 3, 48, 48), np.uint8), np.ones((m, state_mod.state_dim()), np.float32),
-                   np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, bool), np.zeros(m, bool),
-                   np.zeros((m, 2), np.float32))
+    m, data = len(coarse), crops_dataset(coarse)
     cfg = OmegaConf.create({"world": {"geodesic": {"num_bins": 12}}, "task": {"history": 16, "num_categories": 6},
                             "obs": {"coarse_m": EXTENT, "palette": {}}})
     both = {"frontier_hint": True, "frontier_metric": "path", "target_hint": True}

@@ -39,8 +39,13 @@ def mirror_state(state: torch.Tensor, num_bins: int, history: int, num_categorie
     out[:, base:] = hints[..., perm].reshape(len(state), -1)
     hist = state[:, sl["pred_history"]].reshape(len(state), history, num_bins)
     out[:, sl["pred_history"]] = hist[..., perm].reshape(len(state), history * num_bins)
-    out[:, sl["prev_action"].start + 1] = -state[:, sl["prev_action"].start + 1]  # (linear, angular)
+    out[:, sl["prev_action"]] = mirror_command(state[:, sl["prev_action"]])
     return out
+
+
+def mirror_command(command: torch.Tensor) -> torch.Tensor:
+    """A (linear, angular) command [..., 2] in the mirrored world: the turn changes sign."""
+    return torch.cat([command[..., :1], -command[..., 1:]], -1)
 
 
 def mirror_label(bins: torch.Tensor, num_bins: int) -> torch.Tensor:

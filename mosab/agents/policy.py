@@ -30,7 +30,7 @@ class FusionBody(nn.Module):
                  fusion: str = "late", map_proj: int = 32):
         super().__init__()
         self.direction = direction  # zeroed when the policy must not see a direction input
-        self.fusion, self.state_branch_dim = fusion, state_dim
+        self.fusion, self.state_dim = fusion, state_dim
         if fusion == "late":
             self.map_branch = nn.Sequential(nn.Linear(map_dim, map_proj), nn.LayerNorm(map_proj), nn.Tanh())
             self.state_branch = nn.Sequential(nn.Linear(state_dim, hidden), nn.Tanh(), nn.Linear(hidden, hidden),
@@ -50,7 +50,7 @@ class FusionBody(nn.Module):
         if self.fusion == "late":
             self.state_branch[0].weight[:, columns] = 0.0
         else:
-            self.out[0].weight[:, self.out[0].in_features - self.state_branch_dim + columns] = 0.0
+            self.out[0].weight[:, self.out[0].in_features - self.state_dim + columns] = 0.0
 
     def forward(self, map_feat: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         if self.direction is not None:

@@ -287,7 +287,7 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
                 fine = torch.where(flip[:, None, None, None], mir.mirror_maps(fine), fine)
                 state = torch.where(flip[:, None], mir.mirror_state(state, *mirror), state)
                 label = torch.where(flip, mir.mirror_label(label, mirror[0]), label)
-                command = torch.where(flip[:, None], command * torch.tensor([1.0, -1.0]), command)  # turns swap
+                command = torch.where(flip[:, None], mir.mirror_command(command), command)
             with net.autocast():
                 feat = net.features(coarse, fine)
                 logits = net(coarse, fine, state, feat)
