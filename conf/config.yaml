@@ -169,6 +169,9 @@ bench:
     # > 0: variant A's actor also learns the behaviour's actions (behaviour cloning: squared error of its
     # mean action, this weight against the head's cross-entropy), and save= keeps it (+ablation=bc_init)
     actor_weight: 0.0
+    # the clone learns only from commands at least this fast (a fraction of full speed): 0.1 leaves out
+    # SGoLAM's opening scan and turns in place, which a clone repeats for ever (docs/learning.md, session 24)
+    actor_min_linear: 0.0
     augment: none        # none | mirror: A (and B) also learn from samples mirrored left-right
     train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
     cache: null          # a folder: keep the datasets there and read them back when nothing that makes them changed

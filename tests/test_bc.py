@@ -76,6 +76,26 @@ def test_behaviour_cloning_learns_the_turn_the_map_shows():
     assert all(torch.equal(v, start[k]) for k, v in plain.actor.state_dict().items())
 
 
+def test_the_clone_leaves_out_commands_slower_than_actor_min_linear():
+    """Half the behaviour's commands turn in place the other way (as a scan would): with
+    actor_min_linear the clone drives and turns as the moving half does; without, it averages."""
+    cfg = config()
+    nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
+    train, test = _turn_dataset(cfg, 512, 0), _turn_dataset(cfg, 256, 1)
+    in_place = np.arange(len(train)) % 2 == 0
+    train.action[in_place] = np.stack([np.zeros(in_place.sum()), -train.action[in_place, 1]], 1)
+    clones = {}
+    for min_linear in (0.0, 0.1):
+        torch.manual_seed(0)
+        net = predictor._Net(predictor._new_model(cfg, train, nb, hist, cats))
+        predictor.train_supervised(net, train, epochs=6, lr=2e-3, seed=0, actor_weight=1.0,
+                                   actor_min_linear=min_linear)
+        clones[min_linear] = predictor._predict_actions(net, test)
+    filtered = predictor.action_scores(clones[0.1], test, "bc")
+    assert filtered["bc_turn_agree"] > 0.95 and abs(clones[0.1][:, 0].mean() - 0.5) < 0.1
+    assert clones[0.0][:, 0].mean() < 0.4  # the stops pull the unfiltered clone's speed down
+
+
 def test_the_warm_up_trains_the_critic_and_leaves_the_actor_as_it_was(tmp_path):
     tr = Trainer(config("train.actor_warmup_updates=1", "train.epochs=1"), tmp_path / "a")
     actor0 = {k: v.clone() for k, v in tr.model.actor.state_dict().items()}

@@ -266,12 +266,16 @@ def action_scores(pred: np.ndarray, data: Dataset, prefix: str) -> dict:
 
 
 def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None,
-                     mirror: tuple[int, int, int] | None = None, actor_weight: float = 0.0) -> float:
+                     mirror: tuple[int, int, int] | None = None, actor_weight: float = 0.0,
+                     actor_min_linear: float = 0.0) -> float:
     """Cross-entropy on the labels (``params``: what to train, default all).  With
     ``mirror=(num_bins, history, num_categories)`` each sample is mirrored
     left-right with probability 1/2 (:mod:`mosab.agents.mirror`).  With
     ``actor_weight`` > 0 the actor's mean action also fits the behaviour's
-    (behaviour cloning: squared error in the policy's action space, that weight)."""
+    (behaviour cloning: squared error in the policy's action space, that weight), on the
+    samples whose linear command is at least ``actor_min_linear`` (of full speed): 0.1
+    leaves out SGoLAM's opening scan and its turns in place, which a clone, not knowing
+    when a scan is done, repeats for ever."""
     from mosab.agents import mirror as mir
 
     gen = torch.Generator().manual_seed(seed)
@@ -294,7 +298,9 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
             loss = net.head.loss(logits.float(), {"waypoint_bin": label, "target_seen": seen}).mean()
             if actor_weight > 0:
                 target = net.action.from_env(command)
-                loss = loss + actor_weight * ((net.action_mean(feat, state) - target) ** 2).sum(-1).mean()
+                keep = (command[:, 0] >= actor_min_linear).float()
+                error = ((net.action_mean(feat, state) - target) ** 2).sum(-1)
+                loss = loss + actor_weight * (error * keep).sum() / keep.sum().clamp(min=1.0)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -326,6 +332,10 @@ def run(cfg) -> dict:
     actor_weight = float(p.get("actor_weight", 0.0) or 0.0)
     if actor_weight < 0:
         raise ConfigError(f"bench.predictor.actor_weight must be >= 0 (0: no behaviour cloning), got {actor_weight}")
+    actor_min_linear = float(p.get("actor_min_linear", 0.0) or 0.0)
+    if not 0 <= actor_min_linear < 1:
+        raise ConfigError(f"bench.predictor.actor_min_linear must be in [0, 1) (a fraction of full speed), "
+                          f"got {actor_min_linear}")
     if actor_weight > 0 and str(p.behaviour) in ("random", "checkpoint"):
         raise ConfigError(f"bench.predictor.actor_weight clones the behaviour's actions: use behaviour=sgolam or "
                           f"oracle, got {p.behaviour}")
@@ -354,6 +364,7 @@ def run(cfg) -> dict:
                  "test_target_mapped_frac": round(float(test.seen.mean()), 4),
                  "train_env_steps": train_steps * int(cfg.world.num_envs), "epochs": epochs,
                  "augment": str(p.get("augment", "none")), "actor_weight": actor_weight,
+                 "actor_min_linear": actor_min_linear,
                  "train_scenes": int(p.train_scenes if p.get("train_scenes") is not None else cfg.scenes.num_scenes)}
 
     behaviour_data = (train, test)
@@ -377,13 +388,16 @@ def run(cfg) -> dict:
         constant = torch.from_numpy(np.flatnonzero(train.state.std(0) < 1e-6))  # e.g. SGoLAM's empty predictions
         next(m for m in model.actor.modules() if isinstance(m, FusionBody)).silence_state(constant)
         out["A_actor_silenced_inputs"] = len(constant)
-    train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror, actor_weight=actor_weight)
+        out["A_actor_samples_frac"] = round(float((train.action[:, 0] >= actor_min_linear).mean()), 4)
+    train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror, actor_weight=actor_weight,
+                     actor_min_linear=actor_min_linear)
     if p.get("save"):
         from mosab.agents.checkpoint_io import write_init
 
         write_init(p.save, model, {"behaviour": str(p.behaviour), "budget": str(p.budget), "epochs": epochs,
                                    "pretrain_env_steps": out["train_env_steps"], "label": out["label"],
-                                   "action_noise": float(p.action_noise), "actor_weight": actor_weight},
+                                   "action_noise": float(p.action_noise), "actor_weight": actor_weight,
+                                   "actor_min_linear": actor_min_linear},
                    actor=actor_weight > 0)
         out["saved"] = str(p.save)
     if actor_weight > 0:
