@@ -46,6 +46,11 @@ def main(argv: list[str] | None = None) -> int:
     what = None
     if command in TAKES_WHAT and args and "=" not in args[0] and not args[0].startswith("-"):
         what = args.pop(0)
+    for arg in args:  # the command is chosen by its word, not an override: `command=bench` alone would train
+        key, _, value = arg.partition("=")
+        if key in ("command", "what") and value != {"command": command, "what": what}[key]:
+            return _fail(f"{arg!r} does not choose what runs: name it first, as in `mosab bench predictor ...` "
+                         f"(this line runs `mosab {command}{' ' + what if what else ''}`)")
     if command == "report":
         args = _report_args(args)
     if command == "bench":  # `mosab bench fuzz steps=N` is short for bench.steps=N

@@ -26,6 +26,17 @@ def test_unknown_command_is_a_clear_error():
     assert "unknown command 'trian'" in res.stderr and "bench" in res.stderr
 
 
+def test_a_command_override_that_disagrees_with_the_command_word_is_refused(tmp_path):
+    # without the word, `command=bench what=predictor` used to train under the bench's name
+    res = run_mosab("command=bench", "what=predictor", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert res.returncode == 2 and "mosab bench predictor" in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "run").exists()
+    res = run_mosab("show", "scene", "what=world", "--cfg", "job", cwd=tmp_path)
+    assert res.returncode == 2 and "'what=world'" in res.stderr
+    res = run_mosab("show", "scene", "command=show", "what=scene", "--cfg", "job", cwd=tmp_path)  # agrees: fine
+    assert res.returncode == 0, res.stderr
+
+
 def test_unknown_target_lists_the_choices(tmp_path):
     res = run_mosab("bench", "wrld", f"hydra.run.dir={tmp_path}/run")
     assert res.returncode == 2
