@@ -172,6 +172,10 @@ bench:
     # the clone learns only from commands at least this fast (a fraction of full speed): 0.1 leaves out
     # SGoLAM's opening scan and turns in place, which a clone repeats for ever (docs/learning.md, session 24)
     actor_min_linear: 0.0
+    # a run (or checkpoint file): its agent drives further training rollouts and the behaviour labels them with
+    # what it would command there (DAgger); the labels and the test data are as without
+    relabel: null
+    relabel_steps: null  # env steps per env of those rollouts (null: the budget's train steps); they count as pre-training
     augment: none        # none | mirror: A (and B) also learn from samples mirrored left-right
     train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
     cache: null          # a folder: keep the datasets there and read them back when nothing that makes them changed

@@ -96,6 +96,12 @@ def test_the_clone_leaves_out_commands_slower_than_actor_min_linear():
     assert clones[0.0][:, 0].mean() < 0.4  # the stops pull the unfiltered clone's speed down
 
 
+def test_without_actor_min_linear_every_command_is_cloned_reversing_ones_too():
+    command = torch.tensor([[-0.2, 0.5], [0.0, 1.0], [0.05, 0.0], [0.8, -0.3]])
+    assert predictor._cloned(command, 0.0).tolist() == [True, True, True, True]
+    assert predictor._cloned(command, 0.1).tolist() == [False, False, False, True]
+
+
 def test_the_warm_up_trains_the_critic_and_leaves_the_actor_as_it_was(tmp_path):
     tr = Trainer(config("train.actor_warmup_updates=1", "train.epochs=1"), tmp_path / "a")
     actor0 = {k: v.clone() for k, v in tr.model.actor.state_dict().items()}

@@ -5,6 +5,8 @@ import importlib.util
 import json
 import statistics
 
+import numpy as np
+
 import pytest
 from conftest import run_mosab
 
@@ -263,3 +265,39 @@ def test_bench_adaptation_frozen_and_live(tmp_path):
 def test_bench_adaptation_needs_a_checkpoint(tmp_path):
     res = run_mosab("bench", "adaptation", "preset=smoke", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
     assert res.returncode == 2 and "needs checkpoint=" in res.stderr
+
+
+def test_relabelled_rollouts_follow_the_checkpoint_and_record_the_behaviours_commands(tmp_path):
+    """DAgger's data: the checkpoint drives (the states are those of its own rollouts), the
+    behaviour only labels them (its command where both start from the same state); the clone
+    learns from both parts, each laid out for the model (here with the target slot)."""
+    from hydra import compose, initialize_config_module
+
+    from mosab.eval import predictor
+
+    run_dir, hint = tmp_path / "train", "+ablation=target_hint"
+    res = run_mosab("train", "preset=smoke", hint, "eval.after_train=false", "train.eval_every=0",
+                    f"hydra.run.dir={run_dir}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    with initialize_config_module("mosab.conf", version_base="1.3"):
+        cfg = compose("config", overrides=["command=bench", "preset=smoke", hint, "bench.predictor.behaviour=oracle",
+                                           f"checkpoint={run_dir}"])
+    own = predictor._rollouts(cfg, 24, 1, 0)  # the oracle drives
+    cfg.bench.predictor.behaviour = "checkpoint"
+    driven = predictor._rollouts(cfg, 24, 1, 0)  # the checkpoint drives
+    cfg.bench.predictor.behaviour = "oracle"
+    relabelled = predictor._rollouts(cfg, 24, 1, 0, driver=str(run_dir))
+    n = int(cfg.world.num_envs)
+    assert np.array_equal(relabelled.coarse, driven.coarse) and np.array_equal(relabelled.state, driven.state)
+    assert not np.array_equal(relabelled.coarse, own.coarse)
+    np.testing.assert_allclose(relabelled.action[:n], own.action[:n])  # the same first state: the oracle's command
+    assert not np.allclose(relabelled.action, driven.action)
+    common = ("bench", "predictor", "preset=smoke", hint, "bench.predictor.budget=tiny", f"bench.predictor.relabel={run_dir}")
+    res = run_mosab(*common, "bench.predictor.actor_weight=1.0", f"hydra.run.dir={tmp_path}/b", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    result = json.loads(res.stdout.strip().splitlines()[-1])
+    tiny = predictor.BUDGETS["tiny"]
+    assert result["relabel_env_steps"] == tiny[0] * n and result["train_env_steps"] == 2 * tiny[0] * n
+    assert result["train_samples"] == 2 * tiny[0] // tiny[2] * n and 0 <= result["A_actor_turn_agree"] <= 1
+    bad = run_mosab(*common, "bench.predictor.behaviour=random", f"hydra.run.dir={tmp_path}/x", cwd=tmp_path)
+    assert bad.returncode == 2 and "bench.predictor.relabel labels a checkpoint's states" in bad.stderr

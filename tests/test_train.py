@@ -154,8 +154,9 @@ def test_every_ablation_composes_and_trains(tmp_path):
     (tmp_path / "pretrained").mkdir()
     write_init(tmp_path / "pretrained" / "cpu.pt", trainer(tmp_path / "init").model, {"made_by": "this test"})
     write_init(tmp_path / "pretrained" / "bc.pt", trainer(tmp_path / "init").model, {"made_by": "this test"}, actor=True)
-    write_init(tmp_path / "pretrained" / "bc_target_hint.pt", trainer(tmp_path / "init", "+ablation=target_hint").model,
-               {"made_by": "this test"}, actor=True)
+    for name in ("bc_target_hint.pt", "bc_target_hint_moving.pt"):
+        write_init(tmp_path / "pretrained" / name, trainer(tmp_path / "init", "+ablation=target_hint").model,
+                   {"made_by": "this test"}, actor=True)
     # one evaluation block per arm, of the smoke preset's episodes (paper_length's 3,500 steps are train.task's)
     res = run_mosab("-m", "+ablation=glob(*)", "preset=smoke", "train.total_steps=128", "train.eval_every=0",
                     "eval.splits.seen=null", f"hydra.sweep.dir={tmp_path}/sweep", cwd=tmp_path, timeout=900)

@@ -7,6 +7,9 @@ policy's own rollouts (whose states differ from run to run):
    sgolam, oracle or random, with ``action_noise``; or ``checkpoint``, the learned
    agent given by ``checkpoint=``) on the train and on the test apartments: both
    crops, the state, the label, whether the target is on the map, the episode kind;
+   with ``relabel=<run>`` the training data also holds that learned agent's own states,
+   the behaviour's commands as their labels (DAgger, Ross et al., 2011: a clone learns
+   what the behaviour would do where the clone itself drives, e.g. at walls);
 2. train and score on the unseen (test) apartments:
 
    - **A** the configured encoder + head from scratch, supervised;
@@ -67,6 +70,9 @@ class Dataset:
     def subset(self, mask: np.ndarray) -> "Dataset":
         return Dataset(**{f.name: getattr(self, f.name)[mask] for f in fields(self)})
 
+    def __add__(self, other: "Dataset") -> "Dataset":
+        return Dataset(**{f.name: np.concatenate([getattr(self, f.name), getattr(other, f.name)]) for f in fields(self)})
+
 
 def _behaviour(cfg, task, name: str, seed: int):
     """The agent that drives the rollouts."""
@@ -83,11 +89,12 @@ def _behaviour(cfg, task, name: str, seed: int):
     return registry.get("agent", name)(task, seed=seed, **params)
 
 
-def collect(cfg, split: str, steps: int, stride: int, seed: int) -> Dataset:
+def collect(cfg, split: str, steps: int, stride: int, seed: int, driver: str | None = None) -> Dataset:
     """Roll the behaviour for ``steps`` steps of every env on ``split``, keeping every
-    ``stride``-th step's observation; finished episodes restart at once.  With
-    ``bench.predictor.cache=<dir>`` a dataset is kept there, keyed by everything
-    that makes it, and read back instead of rolled again."""
+    ``stride``-th step's observation; finished episodes restart at once.  With a
+    ``driver`` (a checkpoint) that agent drives and the behaviour only says what it
+    would command.  With ``bench.predictor.cache=<dir>`` a dataset is kept there, keyed
+    by everything that makes it, and read back instead of rolled again."""
     p = cfg.bench.predictor
     ev = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     with open_dict(ev):
@@ -95,36 +102,55 @@ def collect(cfg, split: str, steps: int, stride: int, seed: int) -> Dataset:
         if split == "train" and p.get("train_scenes") is not None:
             ev.scenes.num_scenes = int(p.train_scenes)
     if not p.get("cache"):
-        return _rollouts(ev, steps, stride, seed)
+        return _rollouts(ev, steps, stride, seed, driver)
     by_checkpoint = str(p.behaviour) == "checkpoint"  # otherwise checkpoint= only adds variants B and C
     key = {k: ev.get(k) for k in ("scenes", "world", "task", "obs")}
     key.update(behaviour=str(p.behaviour), action_noise=float(p.action_noise), steps=steps, stride=stride, seed=seed,
                layout=2,  # 2: with the behaviour's actions
                checkpoint=ev.get("checkpoint") if by_checkpoint else None, model=ev.model if by_checkpoint else None)
+    if driver is not None:
+        key.update(driver=_checkpoint_file(driver))
     digest = hashlib.sha1(json.dumps(OmegaConf.to_container(OmegaConf.create(key)), sort_keys=True,
                                      default=str).encode()).hexdigest()[:16]
     path = Path(str(p.cache)) / f"{split}-{digest}.npz"
     if path.is_file():
         with np.load(path) as z:
             return Dataset(**{f.name: z[f.name] for f in fields(Dataset)})
-    data = _rollouts(ev, steps, stride, seed)
+    data = _rollouts(ev, steps, stride, seed, driver)
     atomic_write(path, lambda tmp: np.savez(str(tmp), **{f.name: getattr(data, f.name) for f in fields(Dataset)}))
     return data
 
 
-def _rollouts(ev, steps: int, stride: int, seed: int) -> Dataset:
+def _checkpoint_file(run: str) -> str:
+    """The checkpoint file a run folder (or file) stands for, with its modification time:
+    a cache key that changes when the run trains on."""
+    from mosab.agents import checkpoint_io
+
+    path = Path(checkpoint_io.of(OmegaConf.create({"checkpoint": str(run)})))
+    return f"{path.resolve()}@{path.stat().st_mtime_ns}"
+
+
+def _rollouts(ev, steps: int, stride: int, seed: int, driver: str | None = None) -> Dataset:
     from mosab.task.core import build_task
 
     p = ev.bench.predictor
     task = build_task(ev, seed=seed)
     agent = _behaviour(ev, task, str(p.behaviour), seed)
+    if driver is not None:
+        with open_dict(ev):
+            ev.checkpoint = str(driver)
+        drives = _behaviour(ev, task, "checkpoint", seed)
+    else:
+        drives = agent
     rng = np.random.default_rng(seed)
     noise = float(p.action_noise)
     keys = ("coarse_map", "fine_map", "state", "waypoint_bin", "goal_bin", "target_seen")
     parts: dict[str, list] = {k: [] for k in keys}
     kinds, commands = [], []
     task.reset(np.arange(task.num_envs))
-    agent.reset(task, np.arange(task.num_envs))
+    both = [agent] if drives is agent else [agent, drives]  # the driver's reset last: it sets the episode kind
+    for a in both:
+        a.reset(task, np.arange(task.num_envs))
     for t in range(steps):
         obs = task.observe()
         if t % stride == 0:
@@ -134,13 +160,16 @@ def _rollouts(ev, steps: int, stride: int, seed: int) -> Dataset:
         actions, prediction = agent.act(task, obs if agent.needs_observation else None)
         if t % stride == 0:
             commands.append(np.asarray(actions, np.float32).copy())
+        if drives is not agent:
+            actions, prediction = drives.act(task, obs if drives.needs_observation else None)
         if noise > 0:
             actions = np.clip(actions + noise * rng.standard_normal(actions.shape), -1.0, 1.0)
         _, terminated, truncated, _ = task.step(actions, prediction)
         done = np.flatnonzero(terminated | truncated)
         if len(done):
             task.reset(done)
-            agent.reset(task, done)
+            for a in both:
+                a.reset(task, done)
     cat = {k: np.concatenate(v) for k, v in parts.items()}
     return Dataset(cat["coarse_map"], cat["fine_map"], cat["state"].astype(np.float32),
                    cat["waypoint_bin"].astype(np.int64), cat["goal_bin"].astype(np.int64),
@@ -265,6 +294,12 @@ def action_scores(pred: np.ndarray, data: Dataset, prefix: str) -> dict:
                                           4) if turning.any() else float("nan")}
 
 
+def _cloned(command: torch.Tensor, min_linear: float) -> torch.Tensor:
+    """Which behaviour commands the actor clones: all of them at ``min_linear`` 0 (reversing
+    ones too), else those with a linear command of at least ``min_linear``."""
+    return command[:, 0] >= min_linear if min_linear > 0 else torch.ones(len(command), dtype=torch.bool)
+
+
 def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None,
                      mirror: tuple[int, int, int] | None = None, actor_weight: float = 0.0,
                      actor_min_linear: float = 0.0) -> float:
@@ -298,7 +333,7 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
             loss = net.head.loss(logits.float(), {"waypoint_bin": label, "target_seen": seen}).mean()
             if actor_weight > 0:
                 target = net.action.from_env(command)
-                keep = (command[:, 0] >= actor_min_linear).float()
+                keep = _cloned(command, actor_min_linear).float()
                 error = ((net.action_mean(feat, state) - target) ** 2).sum(-1)
                 loss = loss + actor_weight * (error * keep).sum() / keep.sum().clamp(min=1.0)
             opt.zero_grad(set_to_none=True)
@@ -339,6 +374,10 @@ def run(cfg) -> dict:
     if actor_weight > 0 and str(p.behaviour) in ("random", "checkpoint"):
         raise ConfigError(f"bench.predictor.actor_weight clones the behaviour's actions: use behaviour=sgolam or "
                           f"oracle, got {p.behaviour}")
+    relabel = p.get("relabel")
+    if relabel is not None and str(p.behaviour) not in ("sgolam", "oracle"):
+        raise ConfigError(f"bench.predictor.relabel labels a checkpoint's states with the behaviour's commands: use "
+                          f"behaviour=sgolam or oracle, got {p.behaviour}")
     if actor_weight > 0 and str(cfg.model.head.get("encoder", "shared")) != "shared":
         raise ConfigError("bench.predictor.actor_weight trains the actor on the head's encoder: needs "
                           "model.head.encoder=shared")
@@ -355,20 +394,32 @@ def run(cfg) -> dict:
     t0 = time.perf_counter()
     train = collect(cfg, "train", train_steps, stride, seed)
     test = collect(cfg, "test", test_steps, stride + 1, seed + 1)  # odd stride: other phases of the episodes
+    train_parts, relabel_steps = [train], 0
+    if relabel is not None:  # DAgger's aggregate: the behaviour's own states and the checkpoint's
+        relabel_steps = int(p.relabel_steps) if p.get("relabel_steps") is not None else train_steps
+        if relabel_steps < 1:
+            raise ConfigError(f"bench.predictor.relabel_steps must be >= 1 (env steps per env), got {relabel_steps}")
+        train_parts.append(collect(cfg, "train", relabel_steps, stride, seed + 2, driver=str(relabel)))
+    train_seen = np.concatenate([d.seen for d in train_parts])
     t_collect = time.perf_counter() - t0
     num_bins = int(cfg.world.geodesic.num_bins)
     hist, cats = int(cfg.task.history), int(cfg.task.num_categories)
     out: dict = {"what": "predictor", "behaviour": str(p.behaviour), "budget": str(p.budget),
-                 "label": str(cfg.world.geodesic.label), "train_samples": len(train), "test_samples": len(test),
-                 "train_target_mapped_frac": round(float(train.seen.mean()), 4),
+                 "label": str(cfg.world.geodesic.label), "train_samples": len(train_seen), "test_samples": len(test),
+                 "train_target_mapped_frac": round(float(train_seen.mean()), 4),
                  "test_target_mapped_frac": round(float(test.seen.mean()), 4),
-                 "train_env_steps": train_steps * int(cfg.world.num_envs), "epochs": epochs,
+                 "train_env_steps": (train_steps + relabel_steps) * int(cfg.world.num_envs), "epochs": epochs,
+                 "relabel": None if relabel is None else str(relabel),
+                 "relabel_env_steps": relabel_steps * int(cfg.world.num_envs),
                  "augment": str(p.get("augment", "none")), "actor_weight": actor_weight,
                  "actor_min_linear": actor_min_linear,
                  "train_scenes": int(p.train_scenes if p.get("train_scenes") is not None else cfg.scenes.num_scenes)}
 
-    behaviour_data = (train, test)
-    train, test = (for_model(d, cfg, cfg.model) for d in behaviour_data)
+    def laid_out(model_cfg) -> tuple[Dataset, Dataset]:  # each part's states as model_cfg reads them
+        parts = [for_model(d, cfg, model_cfg) for d in train_parts]
+        return (parts[0] if len(parts) == 1 else parts[0] + parts[1]), for_model(test, cfg, model_cfg)
+
+    train, test = laid_out(cfg.model)
     majority = int(np.bincount(train.label, minlength=num_bins).argmax())
     from mosab.mapping.frontier import target_path_closeness
 
@@ -388,7 +439,8 @@ def run(cfg) -> dict:
         constant = torch.from_numpy(np.flatnonzero(train.state.std(0) < 1e-6))  # e.g. SGoLAM's empty predictions
         next(m for m in model.actor.modules() if isinstance(m, FusionBody)).silence_state(constant)
         out["A_actor_silenced_inputs"] = len(constant)
-        out["A_actor_samples_frac"] = round(float((train.action[:, 0] >= actor_min_linear).mean()), 4)
+        out["A_actor_samples_frac"] = round(float(_cloned(torch.from_numpy(train.action), actor_min_linear)
+                                                  .float().mean()), 4)
     train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror, actor_weight=actor_weight,
                      actor_min_linear=actor_min_linear)
     if p.get("save"):
@@ -397,7 +449,7 @@ def run(cfg) -> dict:
         write_init(p.save, model, {"behaviour": str(p.behaviour), "budget": str(p.budget), "epochs": epochs,
                                    "pretrain_env_steps": out["train_env_steps"], "label": out["label"],
                                    "action_noise": float(p.action_noise), "actor_weight": actor_weight,
-                                   "actor_min_linear": actor_min_linear},
+                                   "actor_min_linear": actor_min_linear, "relabel": out["relabel"]},
                    actor=actor_weight > 0)
         out["saved"] = str(p.save)
     if actor_weight > 0:
@@ -419,7 +471,7 @@ def run(cfg) -> dict:
 
         st = checkpoint_io.load(checkpoint_io.of(cfg))
         ck_cfg = checkpoint_io.config(st)
-        train, test = (for_model(d, cfg, ck_cfg.model) for d in behaviour_data)
+        train, test = laid_out(ck_cfg.model)
         ck = _new_model(ck_cfg, train, num_bins, hist, cats)
         ck.modules().load_state_dict(st["model"])
         ck_net = _Net(ck, bf16).to(memory_format=torch.channels_last)
