@@ -202,11 +202,13 @@ def _check_model_init(path, tmp_path):
 
     saved = torch.load(path, weights_only=True)
     tr = Trainer(config(f"model.init={path}"), tmp_path / "a")
+    assert tr.pretrain_env_steps == torch.load(path, weights_only=True)["meta"]["pretrain_env_steps"] > 0
     for k, v in tr.model.encoder.state_dict().items():
         assert torch.equal(v, saved["encoder"][k]), k
     for k, v in tr.model.actor.state_dict().items():  # the behaviour clone
         assert torch.equal(v, saved["actor"][k]), k
     fresh = Trainer(config(), tmp_path / "b")
+    assert fresh.pretrain_env_steps == 0
     assert not all(torch.equal(v, saved["head"][k]) for k, v in fresh.model.head.state_dict().items())
     with pytest.raises(ConfigError, match="does not match"):
         Trainer(config(f"model.init={path}", "obs.coarse_px=40"), tmp_path / "c")

@@ -364,3 +364,18 @@ def test_verdicts_and_the_paired_fall():
     assert diff == 0 and lo <= 0 <= hi
     with pytest.raises(ValueError):
         paired_drop(a, None, low, np.zeros(6, bool))
+
+
+def test_env_steps_count_the_pre_training_in_the_runs_table_and_the_curves(tmp_path):
+    from mosab.report.plots import _smoothed
+
+    metrics = pd.DataFrame({"update": [1, 2], "env_steps": [2000, 4000], "success": [0.2, 0.4]})
+    for name, summary in (("a", {"env_steps": 4000, "pretrain_env_steps": 1000}), ("b", {"env_steps": 4000})):
+        _run_folder(tmp_path / "runs" / name, "ours", 0 if name == "a" else 1, None)
+        (tmp_path / "runs" / name / "train_summary.json").write_text(json.dumps(summary))
+        metrics.to_csv(tmp_path / "runs" / name / "metrics.csv", index=False)
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    rows = [line for line in md.splitlines() if line.startswith("| Ours |") and line.endswith(("`a` |", "`b` |"))]
+    assert any("| 5,000 | 1,000 |" in r and "`a`" in r for r in rows)  # 4,000 PPO steps after 1,000 of pre-training
+    assert any("| 4,000 | – |" in r and "`b`" in r for r in rows)  # an older run: not recorded
+    assert list(_smoothed(metrics, "success", 1, 1000).index) == [3000, 5000]

@@ -297,18 +297,20 @@ def _short(v) -> str:
 def _metadata(arms, labels) -> list[str]:
     out = ["## Runs", "", "Training: the minutes of collection and updates in the run's `metrics.csv` (every "
            "sitting of a resumed run; periodic evaluations left out); evaluation: the minutes of the evaluation "
-           "blocks above.", "",
-           "| Method | seed | git revision | env steps | training (min) | evaluation (min) | device | host | "
-           "torch | folder |", "|---|---:|---|---:|---:|---:|---|---|---|---|"]
+           "blocks above. Env steps: PPO's and those spent on the data of its `model.init` (pre-training; – where "
+           "an older run did not record them).", "",
+           "| Method | seed | git revision | env steps | of them pre-training | training (min) | evaluation (min) | "
+           "device | host | torch | folder |", "|---|---:|---|---:|---:|---:|---:|---|---|---|---|"]
     for arm in labels:
         for r in arms[arm]:
             git = r.info.get("git") or {}
             rev = (git.get("commit", "")[:10] + ("+dirty" if git.get("dirty") else "")) or "–"
-            steps = (r.train or {}).get("env_steps", "–")
+            steps, pre = (r.train or {}).get("env_steps"), r.pretrain_env_steps
             training = "–" if (t := training_s(r.metrics)) is None else f"{t / 60:.1f}"
             evaluation = sum(s.get("wall_s", 0) for s in r.eval_summaries.values()) / 60
-            steps = f"{steps:,}" if isinstance(steps, int) else steps
-            out.append(f"| {labels[arm]} | {r.seed} | {rev} | {steps} | {training} | {evaluation:.1f} | "
+            total = "–" if not isinstance(steps, int) else f"{steps + (pre or 0):,}"
+            pre = "–" if pre is None or r.train is None else f"{pre:,}"
+            out.append(f"| {labels[arm]} | {r.seed} | {rev} | {total} | {pre} | {training} | {evaluation:.1f} | "
                        f"{r.config.get('device', 'cpu')} ({r.info.get('cpu_count', '?')} CPUs) | "
                        f"{r.info.get('hostname', '?')} | {r.info.get('versions', {}).get('torch', '?')} | "
                        f"`{r.path.name}` |")

@@ -52,7 +52,7 @@ def learning_curves(arms: dict[str, list[RunRecord]], labels: dict[str, str], pa
     handles = {}
     for ax, col in zip(axes.flat, cols):
         for arm, runs in learned.items():
-            curves = [_smoothed(r.metrics, col, smooth) for r in runs]
+            curves = [_smoothed(r.metrics, col, smooth, r.pretrain_env_steps or 0) for r in runs]
             curves = [c for c in curves if c is not None]
             if not curves:
                 continue
@@ -64,7 +64,7 @@ def learning_curves(arms: dict[str, list[RunRecord]], labels: dict[str, str], pa
             if len(curves) > 1:
                 ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, linewidth=0)
         ax.set_title(CURVES[col], fontsize=9)
-        ax.set_xlabel("env steps", fontsize=8)
+        ax.set_xlabel("env steps (pre-training included)", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(cols):]:
@@ -93,10 +93,13 @@ def _crop_same(images: list[np.ndarray], bar_px: int = 26, margin: int = 20) -> 
     return [img[y0:y1, x0:x1] for img in images]
 
 
-def _smoothed(metrics: pd.DataFrame, col: str, window: int) -> pd.Series | None:
+def _smoothed(metrics: pd.DataFrame, col: str, window: int, offset: int = 0) -> pd.Series | None:
+    """``col`` against env steps, ``offset`` (the pre-training's) added: a run that starts from a
+    pre-train starts where its budget stands, not at 0."""
     if col not in metrics:
         return None
-    s = pd.Series(pd.to_numeric(metrics[col], errors="coerce").to_numpy(), index=metrics["env_steps"].to_numpy())
+    s = pd.Series(pd.to_numeric(metrics[col], errors="coerce").to_numpy(),
+                  index=metrics["env_steps"].to_numpy() + offset)
     dense = s.notna().mean() > 0.5  # logged every update (sparse: the periodic evaluation)
     s = s.dropna()
     if s.empty:

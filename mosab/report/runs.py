@@ -31,6 +31,12 @@ class RunRecord:
     evals: dict[str, pd.DataFrame] = field(default_factory=dict)  # block -> episodes.csv
     eval_summaries: dict[str, dict] = field(default_factory=dict)  # block -> summary.json
 
+    @property
+    def pretrain_env_steps(self) -> int | None:
+        """Env steps spent on the data of its ``model.init`` (0: none; None: not recorded, an older run)."""
+        value = (self.train or {}).get("pretrain_env_steps")
+        return None if value is None else int(value)
+
 
 @dataclass
 class FailedRun:

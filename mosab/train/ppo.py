@@ -86,10 +86,11 @@ class Trainer:
         tc = self.task.task_cfg
         self.model: SearchModel = build_model(cfg, self.task.observe(), self.task.num_bins, tc.history,
                                               tc.num_categories)
+        self.pretrain_env_steps = 0  # env steps spent on the data of model.init: they count toward a budget
         if cfg.model.get("init"):  # a supervised pre-train of the encoder and head (a fresh run; resume overwrites)
             from mosab.agents.checkpoint_io import load_init
 
-            load_init(self.model, cfg.model.init)
+            self.pretrain_env_steps = int(load_init(self.model, cfg.model.init).get("pretrain_env_steps", 0))
         self.modules = self.model.modules().to(self.device)
         if bool(t.channels_last):
             for enc in (self.model.encoder, self.model.head_encoder):
@@ -331,7 +332,8 @@ class Trainer:
                     raise Stopped(f"{stop.name}: stopped after update {self.updates} ({self.env_steps} env steps) "
                                   f"with a checkpoint; continue with `mosab resume {self.run_dir}`")
         progress.close()
-        summary = {"env_steps": self.env_steps, "updates": self.updates, "wall_s": round(self.wall_s(), 1),
+        summary = {"env_steps": self.env_steps, "pretrain_env_steps": self.pretrain_env_steps,
+                   "updates": self.updates, "wall_s": round(self.wall_s(), 1),
                    "best_eval_success": None if self.best_score == -math.inf else self.best_score}
         io.write_json(self.run_dir / "train_summary.json", summary)
         return summary
