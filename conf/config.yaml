@@ -176,6 +176,9 @@ bench:
     # what it would command there (DAgger); the labels and the test data are as without
     relabel: null
     relabel_steps: null  # env steps per env of those rollouts (null: the budget's train steps); they count as pre-training
+    # with relabel and actor_min_linear: the clone also learns the relabelled turns in place (the driver's walls
+    # are where it needs them), and the labeller skips its opening scan, a turn on the clock and not on the state
+    relabel_turns: false
     augment: none        # none | mirror: A (and B) also learn from samples mirrored left-right
     train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
     cache: null          # a folder: keep the datasets there and read them back when nothing that makes them changed

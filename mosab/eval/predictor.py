@@ -9,7 +9,8 @@ policy's own rollouts (whose states differ from run to run):
    crops, the state, the label, whether the target is on the map, the episode kind;
    with ``relabel=<run>`` the training data also holds that learned agent's own states,
    the behaviour's commands as their labels (DAgger, Ross et al., 2011: a clone learns
-   what the behaviour would do where the clone itself drives, e.g. at walls);
+   what the behaviour would do where the clone itself drives, e.g. at walls;
+   ``relabel_turns`` also clones the turns in place of that part);
 2. train and score on the unseen (test) apartments:
 
    - **A** the configured encoder + head from scratch, supervised;
@@ -74,8 +75,9 @@ class Dataset:
         return Dataset(**{f.name: np.concatenate([getattr(self, f.name), getattr(other, f.name)]) for f in fields(self)})
 
 
-def _behaviour(cfg, task, name: str, seed: int):
-    """The agent that drives the rollouts."""
+def _behaviour(cfg, task, name: str, seed: int, scan: bool = True):
+    """The agent that drives the rollouts; ``scan=False`` drops an opening scan (SGoLAM's
+    turn on the clock, which as a labeller of another agent's states says nothing of them)."""
     from mosab import registry
 
     if name == "checkpoint":
@@ -86,6 +88,8 @@ def _behaviour(cfg, task, name: str, seed: int):
         return load_agent(cfg, task)
     params = OmegaConf.to_container(OmegaConf.load(resources.files("mosab.conf") / "agent" / f"{name}.yaml"))
     params.pop("name")
+    if not scan and "initial_scan" in params:
+        params["initial_scan"] = False
     return registry.get("agent", name)(task, seed=seed, **params)
 
 
@@ -110,6 +114,8 @@ def collect(cfg, split: str, steps: int, stride: int, seed: int, driver: str | N
                checkpoint=ev.get("checkpoint") if by_checkpoint else None, model=ev.model if by_checkpoint else None)
     if driver is not None:
         key.update(driver=_checkpoint_file(driver))
+        if p.get("relabel_turns"):
+            key.update(labeller_scan=False)
     digest = hashlib.sha1(json.dumps(OmegaConf.to_container(OmegaConf.create(key)), sort_keys=True,
                                      default=str).encode()).hexdigest()[:16]
     path = Path(str(p.cache)) / f"{split}-{digest}.npz"
@@ -135,7 +141,7 @@ def _rollouts(ev, steps: int, stride: int, seed: int, driver: str | None = None)
 
     p = ev.bench.predictor
     task = build_task(ev, seed=seed)
-    agent = _behaviour(ev, task, str(p.behaviour), seed)
+    agent = _behaviour(ev, task, str(p.behaviour), seed, scan=driver is None or not p.get("relabel_turns"))
     if driver is not None:
         with open_dict(ev):
             ev.checkpoint = str(driver)
@@ -259,7 +265,7 @@ def _batches(data: Dataset, idx: np.ndarray, size: int, bf16: bool):
         yield (scale_maps(torch.from_numpy(data.coarse[b]), dtype),
                scale_maps(torch.from_numpy(data.fine[b]), dtype),
                torch.from_numpy(data.state[b]), torch.from_numpy(data.label[b]), torch.from_numpy(data.seen[b]),
-               torch.from_numpy(data.action[b]))
+               torch.from_numpy(data.action[b]), torch.from_numpy(b))
 
 
 def _predict(net, data: Dataset, features_only: bool = False) -> np.ndarray:
@@ -294,32 +300,41 @@ def action_scores(pred: np.ndarray, data: Dataset, prefix: str) -> dict:
                                           4) if turning.any() else float("nan")}
 
 
-def _cloned(command: torch.Tensor, min_linear: float) -> torch.Tensor:
+def _cloned(command: torch.Tensor, min_linear: float, turns: bool = False) -> torch.Tensor:
     """Which behaviour commands the actor clones: all of them at ``min_linear`` 0 (reversing
-    ones too), else those with a linear command of at least ``min_linear``."""
-    return command[:, 0] >= min_linear if min_linear > 0 else torch.ones(len(command), dtype=torch.bool)
+    ones too), else those with a linear command of at least ``min_linear`` or, with
+    ``turns``, of at least 0 (turns in place too; never reversing)."""
+    if min_linear <= 0:
+        return torch.ones(len(command), dtype=torch.bool)
+    return command[:, 0] >= (0.0 if turns else min_linear)
+
+
+def clone_mask(parts: list[Dataset], min_linear: float, relabel_turns: bool = False) -> np.ndarray:
+    """bool [M]: the samples of the training parts (the behaviour's own, then the relabelled
+    one, as ``run`` lays them out) whose commands the actor clones (:func:`_cloned`)."""
+    return torch.cat([_cloned(torch.from_numpy(d.action), min_linear, turns=relabel_turns and i > 0)
+                      for i, d in enumerate(parts)]).numpy()
 
 
 def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None,
                      mirror: tuple[int, int, int] | None = None, actor_weight: float = 0.0,
-                     actor_min_linear: float = 0.0) -> float:
+                     cloned: np.ndarray | None = None) -> float:
     """Cross-entropy on the labels (``params``: what to train, default all).  With
     ``mirror=(num_bins, history, num_categories)`` each sample is mirrored
     left-right with probability 1/2 (:mod:`mosab.agents.mirror`).  With
     ``actor_weight`` > 0 the actor's mean action also fits the behaviour's
     (behaviour cloning: squared error in the policy's action space, that weight), on the
-    samples whose linear command is at least ``actor_min_linear`` (of full speed): 0.1
-    leaves out SGoLAM's opening scan and its turns in place, which a clone, not knowing
-    when a scan is done, repeats for ever."""
+    samples ``cloned`` marks (bool [M], default all; see :func:`_cloned`)."""
     from mosab.agents import mirror as mir
 
     gen = torch.Generator().manual_seed(seed)
     opt = torch.optim.Adam(list(params if params is not None else net.parameters()), lr=lr)
     net.train()
     loss = torch.zeros(())
+    cloned = torch.ones(len(data), dtype=torch.bool) if cloned is None else torch.from_numpy(np.asarray(cloned, bool))
     for _ in range(epochs):
         order = torch.randperm(len(data), generator=gen).numpy()
-        for coarse, fine, state, label, seen, command in _batches(data, order, 256, net.bf16):
+        for coarse, fine, state, label, seen, command, idx in _batches(data, order, 256, net.bf16):
             if mirror is not None:
                 flip = torch.rand(len(label), generator=gen) < 0.5
                 coarse = torch.where(flip[:, None, None, None], mir.mirror_maps(coarse), coarse)
@@ -333,7 +348,7 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
             loss = net.head.loss(logits.float(), {"waypoint_bin": label, "target_seen": seen}).mean()
             if actor_weight > 0:
                 target = net.action.from_env(command)
-                keep = _cloned(command, actor_min_linear).float()
+                keep = cloned[idx].float()
                 error = ((net.action_mean(feat, state) - target) ** 2).sum(-1)
                 loss = loss + actor_weight * (error * keep).sum() / keep.sum().clamp(min=1.0)
             opt.zero_grad(set_to_none=True)
@@ -378,6 +393,10 @@ def run(cfg) -> dict:
     if relabel is not None and str(p.behaviour) not in ("sgolam", "oracle"):
         raise ConfigError(f"bench.predictor.relabel labels a checkpoint's states with the behaviour's commands: use "
                           f"behaviour=sgolam or oracle, got {p.behaviour}")
+    relabel_turns = bool(p.get("relabel_turns", False))
+    if relabel_turns and (relabel is None or actor_weight <= 0 or actor_min_linear <= 0):
+        raise ConfigError("bench.predictor.relabel_turns clones the relabelled turns in place that actor_min_linear "
+                          "leaves out: needs relabel=<run>, actor_weight > 0 and actor_min_linear > 0")
     if actor_weight > 0 and str(cfg.model.head.get("encoder", "shared")) != "shared":
         raise ConfigError("bench.predictor.actor_weight trains the actor on the head's encoder: needs "
                           "model.head.encoder=shared")
@@ -412,7 +431,7 @@ def run(cfg) -> dict:
                  "relabel": None if relabel is None else str(relabel),
                  "relabel_env_steps": relabel_steps * int(cfg.world.num_envs),
                  "augment": str(p.get("augment", "none")), "actor_weight": actor_weight,
-                 "actor_min_linear": actor_min_linear,
+                 "actor_min_linear": actor_min_linear, "relabel_turns": relabel_turns,
                  "train_scenes": int(p.train_scenes if p.get("train_scenes") is not None else cfg.scenes.num_scenes)}
 
     def laid_out(model_cfg) -> tuple[Dataset, Dataset]:  # each part's states as model_cfg reads them
@@ -439,17 +458,18 @@ def run(cfg) -> dict:
         constant = torch.from_numpy(np.flatnonzero(train.state.std(0) < 1e-6))  # e.g. SGoLAM's empty predictions
         next(m for m in model.actor.modules() if isinstance(m, FusionBody)).silence_state(constant)
         out["A_actor_silenced_inputs"] = len(constant)
-        out["A_actor_samples_frac"] = round(float(_cloned(torch.from_numpy(train.action), actor_min_linear)
-                                                  .float().mean()), 4)
-    train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror, actor_weight=actor_weight,
-                     actor_min_linear=actor_min_linear)
+    cloned = clone_mask(train_parts, actor_min_linear, relabel_turns)
+    if actor_weight > 0:
+        out["A_actor_samples_frac"] = round(float(cloned.mean()), 4)
+    train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror, actor_weight=actor_weight, cloned=cloned)
     if p.get("save"):
         from mosab.agents.checkpoint_io import write_init
 
         write_init(p.save, model, {"behaviour": str(p.behaviour), "budget": str(p.budget), "epochs": epochs,
                                    "pretrain_env_steps": out["train_env_steps"], "label": out["label"],
                                    "action_noise": float(p.action_noise), "actor_weight": actor_weight,
-                                   "actor_min_linear": actor_min_linear, "relabel": out["relabel"]},
+                                   "actor_min_linear": actor_min_linear, "relabel": out["relabel"],
+                                   "relabel_turns": relabel_turns},
                    actor=actor_weight > 0)
         out["saved"] = str(p.save)
     if actor_weight > 0:
