@@ -1,5 +1,5 @@
 # @package _global_
-# Today's default, named for the learning study's arm (reports/learning), where it
+# Today's default, named for the learning study's arm (reports/learning-early), where it
 # was one change against the earlier default (+ablation=reverse).
 # The robot drives forward only: the linear command is (v + 1) / 2 of the clipped
 # policy action, so the policy's neutral output is half speed ahead. Prediction-only

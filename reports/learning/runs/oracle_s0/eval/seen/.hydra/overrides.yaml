@@ -1,0 +1,5 @@
+- command=eval
+- agent=oracle
+- preset=quickstart
+- scenes.split=train
+- train.threads=1

@@ -1,0 +1,5 @@
+- command=eval
+- agent=oracle
+- preset=quickstart
+- scenes.split=test
+- train.threads=1

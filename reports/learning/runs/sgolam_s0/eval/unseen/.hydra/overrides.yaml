@@ -1,0 +1,5 @@
+- command=eval
+- agent=sgolam
+- preset=quickstart
+- scenes.split=test
+- train.threads=1
