@@ -1,0 +1,5 @@
+- command=eval
+- agent=sgolam
+- preset=quickstart
+- scenes.split=train
+- train.threads=1
