@@ -177,7 +177,8 @@ bench:
     relabel: null
     relabel_steps: null  # env steps per env of those rollouts (null: the budget's train steps); they count as pre-training
     # with relabel and actor_min_linear: the clone also learns the relabelled turns in place (the driver's walls
-    # are where it needs them), and the labeller skips its opening scan, a turn on the clock and not on the state
+    # are where it needs them), and the labeller skips its opening scan, a turn on the clock and not on the state;
+    # PPO from such a clone stands still (-36.7 pp unseen at 0.6M, reports/clone-variants-0.6M)
     relabel_turns: false
     augment: none        # none | mirror: A (and B) also learn from samples mirrored left-right
     train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
