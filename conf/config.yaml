@@ -82,6 +82,10 @@ model:
   hidden: 64             # actor and critic MLP width
   map_proj: 32           # width of the map projection in late fusion
   critic_map_grad: true  # false: the critic reads the map features detached (the value loss leaves the encoder alone)
+  # true: the critic also reads the task's ground truth (the label's bin, the geodesic distance to the
+  # closest remaining target, whether it is mapped, the targets left, the episode kind;
+  # SearchTask.privileged), an asymmetric critic; the actor and the head never see it (+ablation=privileged_critic)
+  critic_privileged: false
   init: null             # a file of `mosab bench predictor bench.predictor.save=<file>`: pre-trained encoder + head
   # true: in prediction episodes, once a wanted target is on the map, the direction input is
   # its bearing (the closest such target; mosab/task/core.py::mapped_bearing), the head's

@@ -144,6 +144,28 @@ def test_target_seen_label_turns_on_when_the_closest_target_is_mapped():
     assert t.map.seen[0, 0] and t.observe()["target_seen"][0]
 
 
+def test_the_privileged_vector_holds_the_ground_truth_a_critic_may_read():
+    # target 3 m ahead behind the camera: not yet mapped, label straight back (bin 6 of 12)
+    t = task_in(room(), Episode(0, (1.0, 2.0, np.pi), (2, 4), ((4.0, 2.0), (6.0, 3.0))))
+    t.pred_episode[0] = True
+    p = t.observe()["privileged"][0]
+    assert p.shape == (12 + 5,) and p.dtype == np.float32
+    assert p[:12].argmax() == 6 and p[:12].sum() == 1.0
+    d = t.labels["goal_dist"][0]
+    assert d == pytest.approx(3.0, abs=0.05)
+    assert p[12] == pytest.approx(np.exp(-d / 3.0), rel=1e-5) and p[13] == pytest.approx(d / 30.0, rel=1e-5)
+    assert p[14] == 0.0 and p[15] == pytest.approx(2 / 6) and p[16] == 1.0
+    for _ in range(40):  # turn until the closest target is on the map
+        drive(t, [0.0, 1.0], 1)
+        if t.map.seen[0, 0]:
+            break
+    assert t.observe()["privileged"][0, 14] == 1.0
+    t.wanted[0] = False  # none left: only the episode kind remains
+    t._update_labels()
+    assert np.array_equal(t.privileged()[0], np.r_[np.zeros(16), 1.0].astype(np.float32))
+    assert t.state().shape[1] == state_mod.state_dim(12, t.history.history, 6)  # the state has none of it
+
+
 def test_no_reward_jump_when_the_closest_target_changes():
     # two targets; driving left->right the closest switches from A to B, never found (blind: behind us)
     ep = Episode(0, (1.0, 2.0, 0.0), (0, 1), ((0.6, 3.5), (5.8, 2.0)))

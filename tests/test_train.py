@@ -242,6 +242,24 @@ def test_a_detached_critic_leaves_the_encoder_to_the_actor_and_the_head(tmp_path
     assert enc > 0.0 and critic > 0.0
 
 
+def test_a_privileged_critic_reads_the_ground_truth_and_the_actor_never_does(tmp_path):
+    tr = trainer(tmp_path, "model.critic_privileged=true", "train.bf16=false")
+    td = tr.env.reset()
+    assert tr.model.critic.in_keys == ["map_feat", "state", "privileged"]
+    tr.model.encode(td)
+    other = td.clone()
+    other["privileged"] = torch.rand_like(td["privileged"])
+    with torch.no_grad():
+        value, value_other = tr.model.critic(td.clone())["state_value"], tr.model.critic(other)["state_value"]
+        loc = tr.model.actor.module[0](td.clone())["loc"]  # the actor's mean
+        loc_other = tr.model.actor.module[0](other.clone())["loc"]
+    assert not torch.allclose(value, value_other) and torch.equal(loc, loc_other)
+    summary = tr.train()  # collection, GAE's bootstrap on the next observation and the update all find it
+    assert summary["env_steps"] >= 256
+    plain = trainer(tmp_path / "plain", "train.bf16=false")
+    assert plain.model.critic.in_keys == ["map_feat", "state"]
+
+
 def test_a_head_with_its_own_encoder_is_trained_by_the_prediction_loss_alone(tmp_path):
     from tensordict import TensorDict
 

@@ -48,6 +48,7 @@ class ObsConfig:
 
 
 HISTORY_FRAMES = ("made", "heading")
+PRIVILEGED_SCALE_M, PRIVILEGED_FAR_M = 3.0, 30.0  # the privileged distance features' scales (SearchTask.privileged)
 
 
 @dataclass(frozen=True)
@@ -401,10 +402,30 @@ class SearchTask:
         fine = egocentric_crops(self.map, self.world, o.fine_px, o.fine_m, self._prediction)
         return coarse, fine
 
+    def privileged(self) -> np.ndarray:
+        """float32 [N, B + 5]: ground truth for an asymmetric critic (``model.critic_privileged``),
+        never for the policy or the head. Columns: the label's waypoint bin, one-hot (B); the
+        geodesic distance d to the closest remaining target as exp(-d / 3 m) and min(d, 30 m) / 30 m;
+        whether that target is on the map; the targets left / C; 1 in prediction episodes. All
+        zeros but the last where no target is left. No clock: truncated episodes are bootstrapped,
+        so the value is not meant to fall as the step limit nears (Pardo et al., 2018)."""
+        b, n = self.num_bins, self.num_envs
+        out = np.zeros((n, b + 5), np.float32)
+        left = self.wanted.sum(1)
+        has = left > 0
+        out[np.flatnonzero(has), self.labels["waypoint_bin"][has]] = 1.0
+        d = self.labels["goal_dist"].astype(np.float64)
+        out[:, b] = np.where(has, np.exp(-d / PRIVILEGED_SCALE_M), 0.0)
+        out[:, b + 1] = np.where(has, np.minimum(d, PRIVILEGED_FAR_M) / PRIVILEGED_FAR_M, 0.0)
+        out[:, b + 2] = self.labels["target_seen"]
+        out[:, b + 3] = left / self.task_cfg.num_categories
+        out[:, b + 4] = self.pred_episode
+        return out
+
     def observe(self) -> dict[str, np.ndarray]:
         coarse, fine = self.crops()
         return {"coarse_map": coarse, "fine_map": fine, "state": self.state(coarse), "goal": self.goal_vector(),
-                **{k: v.copy() for k, v in self.labels.items()}}
+                "privileged": self.privileged(), **{k: v.copy() for k, v in self.labels.items()}}
 
     def info(self) -> dict[str, np.ndarray]:
         """Per-env episode statistics (evaluation, logging)."""
