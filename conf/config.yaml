@@ -126,6 +126,9 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   minibatch: 64
   epochs: 4
   lr: 1.0e-4
+  # constant | linear: from lr towards 0 at total_steps, per update (CleanRL's annealing;
+  # +ablation=lr_linear). A resume that raises total_steps follows the new total
+  lr_schedule: constant
   adam_eps: 1.0e-5
   clip: 0.1
   entropy: 0.005

@@ -260,6 +260,21 @@ def test_a_privileged_critic_reads_the_ground_truth_and_the_actor_never_does(tmp
     assert plain.model.critic.in_keys == ["map_feat", "state"]
 
 
+def test_a_linear_learning_rate_falls_from_train_lr_towards_zero_at_total_steps(tmp_path):
+    tr = trainer(tmp_path, "train.lr_schedule=linear", "train.lr=0.001", "train.eval_every=0", "train.total_steps=1024")
+    per_update = tr.task.num_envs * int(tr.cfg.train.rollout_steps)
+    tr.train()
+    lr = pd.read_csv(tmp_path / "metrics.csv")["lr"].to_numpy()
+    expected = 0.001 * (1 - np.arange(len(lr)) * per_update / 1024)
+    assert len(lr) == 1024 // per_update >= 2 and np.allclose(lr, expected)
+    assert tr.optim.param_groups[0]["lr"] == pytest.approx(lr[-1])
+    const = trainer(tmp_path / "const", "train.eval_every=0")
+    const.train()
+    assert "lr" not in pd.read_csv(tmp_path / "const" / "metrics.csv")  # constant runs keep their columns
+    with pytest.raises(ConfigError, match="train.lr_schedule must be one of constant, linear"):
+        trainer(tmp_path / "bad", "train.lr_schedule=cosine")
+
+
 def test_a_head_with_its_own_encoder_is_trained_by_the_prediction_loss_alone(tmp_path):
     from tensordict import TensorDict
 

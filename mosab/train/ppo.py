@@ -38,6 +38,7 @@ from mosab.train.finished import FinishedEpisodes
 from mosab.train.logger import CsvLog
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
+LR_SCHEDULES = ("constant", "linear")  # train.lr_schedule
 
 
 def run(cfg, run_dir: Path):
@@ -103,6 +104,9 @@ class Trainer:
         params = list({id(p): p for p in self.modules.parameters()}.values())
         fused = bool(t.fused_adam) and all(p.is_floating_point() for p in params)
         self.optim = torch.optim.Adam(params, lr=float(t.lr), eps=float(t.adam_eps), fused=fused)
+        self.lr_schedule = str(t.get("lr_schedule", "constant"))
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ConfigError(f"train.lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {self.lr_schedule!r}")
         self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
         self.head_mirror = bool(t.get("head_mirror", False)) and self.model.head is not None
         self.head_replay = self._head_replay(int(t.get("head_replay", 0)), int(t.minibatch), int(cfg.seed))
@@ -176,8 +180,20 @@ class Trainer:
             done=batch["next", "done"], terminated=batch["next", "terminated"], time_dim=-2)
         batch["advantage"], batch["value_target"] = adv, target
 
+    def learning_rate(self) -> float:
+        """``train.lr`` under ``train.lr_schedule``: constant, or linear from it towards 0 at
+        ``train.total_steps`` (CleanRL's annealing; a resumed run with a larger total follows
+        the new total from where it stands)."""
+        lr = float(self.cfg.train.lr)
+        if self.lr_schedule == "linear":
+            lr *= max(0.0, 1.0 - self.env_steps / int(self.cfg.train.total_steps))
+        return lr
+
     def update(self, batch: TensorDict) -> dict:
         t, m = self.cfg.train, self.model
+        lr = self.learning_rate()
+        for group in self.optim.param_groups:
+            group["lr"] = lr
         raw = batch.exclude("next").reshape(-1)
         flat = self._scaled_maps(raw.clone(False))
         replay = self.head_replay is not None and len(self.head_replay) > 0
@@ -218,6 +234,8 @@ class Trainer:
                         sums[k] = sums.get(k, 0.0) + float(lv[k].detach())
                 count += 1
         out = {k: v / max(count, 1) for k, v in sums.items()}
+        if self.lr_schedule != "constant":  # a constant run's metrics keep their columns
+            out["lr"] = lr
         if self.head_finished is not None:  # after the update: released samples train the head in later ones
             ended = self.head_finished.add(head_sample(batch.exclude("next")), batch["next", "done"].squeeze(-1))
             if ended is not None:
