@@ -38,6 +38,7 @@ model:
   hidden: 64
   map_proj: 32
   critic_map_grad: true
+  critic_privileged: false
   init: /work/bc/bc_th_moving.pt
   mapped_direction: false
   direction_filter_s: 0.0
@@ -147,6 +148,7 @@ train:
   minibatch: 512
   epochs: 2
   lr: 0.0003
+  lr_schedule: linear
   adam_eps: 1.0e-05
   clip: 0.1
   entropy: 0.0
@@ -192,6 +194,9 @@ bench:
     save: null
     actor_weight: 0.0
     actor_min_linear: 0.0
+    relabel: null
+    relabel_steps: null
+    relabel_turns: false
     augment: none
     train_scenes: null
     cache: null

@@ -37,6 +37,7 @@ model:
   hidden: 64
   map_proj: 32
   critic_map_grad: true
+  critic_privileged: false
   init: null
   mapped_direction: false
   direction_filter_s: 0.0
@@ -83,7 +84,7 @@ seed: 0
 device: cpu
 command: eval
 what: null
-checkpoint: /work/runs/thbcm2m_s0
+checkpoint: /work/runs/lr2m_s0
 shipped: false
 world:
   num_envs: 64
@@ -146,6 +147,7 @@ train:
   minibatch: 512
   epochs: 2
   lr: 0.0003
+  lr_schedule: constant
   adam_eps: 1.0e-05
   clip: 0.1
   entropy: 0.0
@@ -193,6 +195,7 @@ bench:
     actor_min_linear: 0.0
     relabel: null
     relabel_steps: null
+    relabel_turns: false
     augment: none
     train_scenes: null
     cache: null
