@@ -128,12 +128,12 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
                                                    _encoder(enc_cfg.fine, obs["fine_map"].shape[-1], 128)),
                                         ["coarse_map", "fine_map"], ["head_feat"])
     direction = sl["direction"] if head is None else None
-    body = lambda: FusionBody(map_encoder.out_dim, state_dim, direction, m.hidden, m.fusion, m.map_proj)
+    body = lambda extra=0: FusionBody(map_encoder.out_dim, state_dim + extra, direction, m.hidden, m.fusion,
+                                      m.map_proj)
     action = get("action", m.action.name)(**{k: v for k, v in m.action.items() if k != "name"})
     actor = action.actor(TensorDictModule(body(), ["map_feat", "state"], ["actor_hidden"]), m.hidden)
     privileged = obs["privileged"].shape[-1] if bool(m.get("critic_privileged", False)) else 0
-    critic_body = FusionBody(map_encoder.out_dim, state_dim + privileged, direction, m.hidden, m.fusion, m.map_proj)
-    critic = ValueOperator(_Critic(critic_body, m.hidden, bool(m.get("critic_map_grad", True)), privileged > 0),
+    critic = ValueOperator(_Critic(body(privileged), m.hidden, bool(m.get("critic_map_grad", True))),
                            in_keys=["map_feat", "state"] + (["privileged"] if privileged else []))
     _init(actor, critic)
     action.init_actor(actor)
@@ -156,16 +156,16 @@ class _Critic(nn.Module):
     """The value head.  With ``map_grad=False`` it reads the map features detached, so
     the value loss does not shape the shared encoder (at init its gradient there was
     30-65x the prediction loss's); the encoder then learns from the actor and the head.
-    With ``privileged`` its state also holds the task's ground truth
+    Given ``privileged`` (its in_keys name it) its state also holds the task's ground truth
     (:meth:`mosab.task.core.SearchTask.privileged`): an asymmetric critic (Pinto et al.,
     2018). The policy never acts on it, and evaluations never compute it."""
 
-    def __init__(self, body: FusionBody, hidden: int, map_grad: bool = True, privileged: bool = False):
+    def __init__(self, body: FusionBody, hidden: int, map_grad: bool = True):
         super().__init__()
-        self.body, self.value, self.map_grad, self.privileged = body, nn.Linear(hidden, 1), map_grad, privileged
+        self.body, self.value, self.map_grad = body, nn.Linear(hidden, 1), map_grad
 
     def forward(self, map_feat, state, privileged=None):
-        if self.privileged:
+        if privileged is not None:
             state = torch.cat([state, privileged.to(state.dtype)], -1)
         return self.value(self.body(map_feat if self.map_grad else map_feat.detach(), state))
 

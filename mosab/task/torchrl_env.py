@@ -7,8 +7,9 @@ direction input in prediction episodes).  ``prediction`` is a state entry: it
 is carried from step to step when the agent does not write it.
 
 Outputs: ``coarse_map``/``fine_map`` uint8 [N, 3, S, S], ``state`` float32,
-``privileged`` (ground truth for an asymmetric critic), ``goal``, the labels (``waypoint_bin``, ``waypoint_angle``, ``goal_angle``,
-``goal_dist``, ``goal_bin``, ``target_seen``) and per-episode statistics
+``privileged`` (ground truth for an asymmetric critic), ``goal``, the labels
+(``waypoint_bin``, ``waypoint_angle``, ``goal_angle``, ``goal_dist``,
+``goal_bin``, ``target_seen``) and per-episode statistics
 (``num_found``, ``k``, ``success``, ``path_length``, ``ref_optimal``,
 ``ref_greedy``, ...).  Partial resets follow
 torchrl's ``_reset`` mask; ``terminated`` (all found, or too many collisions) and
