@@ -7,4 +7,4 @@
 # forward and backward per minibatch.
 arm: head_mirror
 train:
-  head_mirror: true
+  head_augment: mirror

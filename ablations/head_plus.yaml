@@ -11,4 +11,4 @@ model:
     encoder: own
     mapped_weight: 4.0
 train:
-  head_mirror: true
+  head_augment: mirror

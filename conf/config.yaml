@@ -137,7 +137,9 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   gamma: 0.99
   gae_lambda: 0.95
   reward_scale: 1.0
-  head_mirror: false     # the head also learns from each minibatch mirrored left-right (mosab/agents/mirror.py; +ablation=head_mirror)
+  # the head also learns from a copy of each minibatch in another of the view's symmetries (mosab/agents/mirror.py):
+  # none | mirror (left-right; +ablation=head_mirror) | rot90 (1-3 quarter turns) | mirror_rot90 (one of the square's 7)
+  head_augment: none
   # updates at the start in which only the critic and the head learn (the PPO losses leave the shared
   # encoder alone): the actor stays as model.init left it while the value function catches up (a
   # cloned actor meets a random critic; Ramrakhya et al. 2023, PIRLNav). 0: off

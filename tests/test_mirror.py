@@ -4,11 +4,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from mosab.agents.mirror import mirror_batch, mirror_bins, mirror_label, mirror_maps, mirror_state
+from mosab.agents.mirror import (mirror_batch, mirror_bins, mirror_label, mirror_maps, mirror_state, rotate_label,
+                                 rotate_maps, rotate_state)
 from mosab.sim.scene import Scene, SemanticClass, traversable_from_classes
 from mosab.sim.world import WorldConfig
 from mosab.task.config import TaskConfig
-from mosab.task.core import ObsConfig, SearchTask
+from mosab.task.core import ObsConfig, SearchTask, StateInputs
 from mosab.task.episodes import Episode
 
 CELL = 0.033
@@ -81,3 +82,57 @@ def _td(obs):
 
     keys = ("coarse_map", "fine_map", "state", "waypoint_bin")
     return TensorDict({k: torch.as_tensor(np.asarray(obs[k])) for k in keys}, batch_size=[1])
+
+
+def test_a_quarter_turn_of_the_view_is_the_view_of_the_robot_turned_in_place():
+    """On the same map, the robot turned 90 degrees clockwise sees the crops turned a quarter
+    counter-clockwise, and its label and target slot move 3 bins (away from a bin's edge)."""
+    classes = asymmetric_room()
+    scene = Scene("room", classes, traversable_from_classes(classes, CELL, 0.18), CELL)
+    t = SearchTask([scene], TaskConfig(min_start_dist_m=0.0), WorldConfig(num_envs=1), OBS, seed=0)
+    t.inputs = StateInputs(target_hint=True)
+    t.reset(np.array([0]), [Episode(0, (3.5, 3.0, 1.2), (2,), ((1.5, 6.0),))])  # the target in the room
+    for _ in range(30):  # a full turn in place maps the room around the robot
+        t.step(np.array([[0.0, 1.0]]))
+    checked = 0
+    for turn in np.linspace(0.0, 2 * np.pi, 9)[:-1]:
+        t.world.pose[0, 2] += turn
+        t._update_labels()
+        a = t.observe()
+        t.world.pose[0, 2] -= np.pi / 2
+        t._update_labels()
+        b = t.observe()
+        t.world.pose[0, 2] += np.pi / 2 - turn
+        for key in ("coarse_map", "fine_map"):
+            same = (rotate_maps(torch.as_tensor(a[key]), 1).numpy() == b[key]).all(1).mean()
+            assert same >= 0.995, (turn, key, same)
+        state = rotate_state(torch.as_tensor(a["state"]), 12, t.task_cfg.history, t.task_cfg.num_categories, 1)
+        target = t.slots["target"]
+        np.testing.assert_allclose(state[:, target].numpy(), b["state"][:, target], atol=0.05)
+        edge = abs(np.angle(np.exp(1j * 12 * (a["waypoint_angle"][0] - np.pi / 12)))) / 12
+        if edge > 0.03:
+            assert int(rotate_label(torch.as_tensor(a["waypoint_bin"]), 12, 1)[0]) == int(b["waypoint_bin"][0])
+            checked += 1
+    assert checked >= 6
+
+
+def test_augment_turns_and_mirrors_consistently_and_keeps_commands_only_unturned():
+    from mosab.agents.mirror import augment
+
+    gen = torch.Generator().manual_seed(0)
+    coarse = torch.randint(0, 255, (64, 3, 8, 8), dtype=torch.uint8)
+    fine = torch.randint(0, 255, (64, 3, 6, 6), dtype=torch.uint8)
+    label = torch.randint(0, 12, (64,))
+    state = torch.zeros(64, 12 + 16 * 12 + 13)
+    state[torch.arange(64), label] = 1.0  # a direction input that equals the label
+    command = torch.rand(64, 2)
+    c, f, s, lab, cmd, holds = augment(coarse, fine, state, label, command, (12, 16, 6), True, True, gen)
+    assert torch.equal(s[:, :12].argmax(1), lab)  # per-bin slots move with the label
+    assert 5 < int(holds.sum()) < 30  # ~1/4 unturned
+    # every sample is one of the square's 8 symmetries of the original
+    for i in range(64):
+        views = [rotate_maps(m, q) for m in (coarse[i], mirror_maps(coarse[i])) for q in range(4)]
+        k = next(j for j, v in enumerate(views) if torch.equal(c[i], v))  # which one: its label follows
+        base = label[i] if k < 4 else (-label[i]) % 12
+        assert int(lab[i]) == int((base + 3 * (k % 4)) % 12)
+    assert torch.equal(cmd[holds].abs(), command[holds].abs())

@@ -637,3 +637,33 @@ def test_bf16_auto_follows_the_hardware_and_bad_values_name_the_key(tmp_path, mo
         trainer(tmp_path, "train.bf16=yes")
     with pytest.raises(ConfigError, match="eval.bf16 must be auto, true or false, got 1"):
         precision.eval_bf16(1, True)
+
+
+@pytest.mark.parametrize("mode, turns", [("mirror", {0}), ("rot90", {3, 6, 9}), ("mirror_rot90", None)])
+def test_the_head_also_learns_from_each_minibatch_in_another_symmetry(tmp_path, mode, turns):
+    from mosab.agents.mirror import mirror_label
+
+    tr = trainer(tmp_path, f"train.head_augment={mode}", "train.eval_every=0", "train.bf16=false")
+    batch = tr.collect()
+    tr.advantages(batch)
+    seen: list = []
+    plain = tr._plain_head_loss
+
+    def spy(mb, shared):
+        seen.append(mb.select("coarse_map", "waypoint_bin").clone())
+        return plain(mb, shared)
+
+    tr._plain_head_loss = spy
+    tr.update(batch)
+    assert len(seen) == 2 * tr.cfg.train.epochs * (batch.numel() // tr.cfg.train.minibatch)
+    for mb, other in zip(seen[0::2], seen[1::2]):
+        a, b = mb["waypoint_bin"], other["waypoint_bin"]
+        if mode == "mirror":
+            assert torch.equal(b, mirror_label(a, 12)) and torch.equal(other["coarse_map"], mb["coarse_map"].flip(-1))
+        elif mode == "rot90":
+            assert set(((b - a) % 12).tolist()) <= turns
+            q = ((b - a) % 12 // 3)[0].item()
+            assert torch.equal(other["coarse_map"][0], torch.rot90(mb["coarse_map"][0], q, (-2, -1)))
+        assert not torch.equal(other["coarse_map"], mb["coarse_map"])  # never the identity
+    with pytest.raises(ConfigError, match="train.head_augment must be one of none, mirror, rot90, mirror_rot90"):
+        trainer(tmp_path / "bad", "train.head_augment=flip")

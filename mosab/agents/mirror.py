@@ -1,4 +1,4 @@
-"""Left-right mirror of observations and labels: an augmentation the sight label allows.
+"""Left-right mirror and quarter turns of observations and labels: augmentations the sight label allows.
 
 Mirroring the world about the robot's heading axis mirrors everything the
 prediction head sees.  A crop is a true top view, heading up, with pixel
@@ -9,8 +9,18 @@ bin is -k mod B; the angular action changes sign; the goal, collisions and pose
 variances are unchanged.  The sight label is equivariant (it rotates and mirrors
 with the scene; the grid walk's label is not), so (mirrored observation,
 mirrored label) is a valid new training sample.
+
+A quarter turn is what the robot would see had it stood at the same place
+facing 90 degrees to its right: the crops turn a quarter counter-clockwise
+(exact, since the pixel centres are symmetric about the robot), every per-bin
+slot and the label move B/4 bins, and nothing else changes.  That robot's
+camera would have swept other ground, so it is a plausible sample rather than
+one the world can produce; the behaviour's command is not carried over (it
+would turn the other way), so a clone does not learn from turned samples.
 """
 from __future__ import annotations
+
+import math
 
 import torch
 
@@ -43,6 +53,87 @@ def mirror_state(state: torch.Tensor, num_bins: int, history: int, num_categorie
     return out
 
 
+def rotate_bins(num_bins: int, quarters: int) -> torch.Tensor:
+    """Index permutation p with turned[..., k] = x[..., p[k]] for ``quarters`` counter-clockwise
+    quarter turns of the view: what was in bin k is then in bin k + quarters * B/4."""
+    if num_bins % 4:
+        raise ValueError(f"a quarter turn moves whole bins only when the bins divide by 4, got {num_bins}")
+    return (torch.arange(num_bins) - quarters * (num_bins // 4)) % num_bins
+
+
+def rotate_maps(maps: torch.Tensor, quarters: int) -> torch.Tensor:
+    """Crops [..., C, S, S] turned ``quarters`` quarter turns counter-clockwise."""
+    return torch.rot90(maps, quarters, dims=(-2, -1))
+
+
+def rotate_state(state: torch.Tensor, num_bins: int, history: int, num_categories: int, quarters: int) -> torch.Tensor:
+    """The state vector [N, D] of the turned view: every per-bin slot moves as the label does."""
+    sl = slots(num_bins, history, num_categories)
+    base = state_dim(num_bins, history, num_categories)
+    perm = rotate_bins(num_bins, quarters).to(state.device)
+    out = state.clone()
+    out[:, sl["direction"]] = state[:, sl["direction"]][:, perm]
+    out[:, base:] = state[:, base:].reshape(len(state), -1, num_bins)[..., perm].reshape(len(state), -1)
+    hist = state[:, sl["pred_history"]].reshape(len(state), history, num_bins)
+    out[:, sl["pred_history"]] = hist[..., perm].reshape(len(state), history * num_bins)
+    return out
+
+
+def rotate_label(bins: torch.Tensor, num_bins: int, quarters: int) -> torch.Tensor:
+    return (bins + quarters * (num_bins // 4)) % num_bins
+
+
+def transform(coarse, fine, state, label, command, dims: tuple[int, int, int], flip: torch.Tensor,
+              quarters: torch.Tensor):
+    """Each sample i mirrored where ``flip[i]``, then turned ``quarters[i]`` quarter turns;
+    ``dims=(num_bins, history, num_categories)``.  Returns the five tensors, new where changed."""
+    if flip.any():
+        coarse = torch.where(flip[:, None, None, None], mirror_maps(coarse), coarse)
+        fine = torch.where(flip[:, None, None, None], mirror_maps(fine), fine)
+        state = torch.where(flip[:, None], mirror_state(state, *dims), state)
+        label = torch.where(flip, mirror_label(label, dims[0]), label)
+        command = torch.where(flip[:, None], mirror_command(command), command)
+    if (quarters % 4).any():
+        coarse, fine, state, label = coarse.clone(), fine.clone(), state.clone(), label.clone()
+        for q in range(1, 4):
+            at = quarters % 4 == q
+            if at.any():
+                coarse[at] = rotate_maps(coarse[at], q)
+                fine[at] = rotate_maps(fine[at], q)
+                state[at] = rotate_state(state[at], *dims, q)
+                label[at] = rotate_label(label[at], dims[0], q)
+    return coarse, fine, state, label, command
+
+
+def augment(coarse, fine, state, label, command, dims: tuple[int, int, int], mirror: bool, rotate: bool,
+            gen: torch.Generator):
+    """A minibatch with each sample mirrored (probability 1/2, with ``mirror``) and turned by a
+    uniform number of quarter turns (with ``rotate``); ``dims=(num_bins, history, num_categories)``.
+    Returns the five tensors and a bool [N] of the samples whose ``command`` still holds (not turned)."""
+    n = len(label)
+    flip = torch.rand(n, generator=gen) < 0.5 if mirror else torch.zeros(n, dtype=torch.bool)
+    quarters = torch.randint(4, (n,), generator=gen) if rotate else torch.zeros(n, dtype=torch.long)
+    return *transform(coarse, fine, state, label, command, dims, flip, quarters), quarters == 0
+
+
+#: train.head_augment: which symmetry the head's extra copy of each minibatch takes
+HEAD_AUGMENTS = ("none", "mirror", "rot90", "mirror_rot90")
+
+
+def other_symmetries(mode: str, n: int, gen: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """(flip, quarters) [N] of a symmetry other than the identity for each of n samples:
+    ``mirror`` every one mirrored, ``rot90`` 1-3 quarter turns, ``mirror_rot90`` one of the
+    square's 7 others, uniformly."""
+    if mode == "mirror":
+        return torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.long)
+    if mode == "rot90":
+        return torch.zeros(n, dtype=torch.bool), torch.randint(1, 4, (n,), generator=gen)
+    if mode == "mirror_rot90":
+        e = torch.randint(1, 8, (n,), generator=gen)
+        return e >= 4, e % 4
+    raise ValueError(f"no symmetry other than the identity for {mode!r}")
+
+
 def mirror_command(command: torch.Tensor) -> torch.Tensor:
     """A (linear, angular) command [..., 2] in the mirrored world: the turn changes sign."""
     return torch.cat([command[..., :1], -command[..., 1:]], -1)
@@ -64,12 +155,22 @@ def head_sample(batch):
 
 def mirror_batch(batch, num_bins: int, history: int, num_categories: int):
     """A TensorDict of observations and labels, mirrored (a new TensorDict)."""
+    n = batch.batch_size[0]
+    return transform_batch(batch, (num_bins, history, num_categories), torch.ones(n, dtype=torch.bool),
+                           torch.zeros(n, dtype=torch.long))
+
+
+def transform_batch(batch, dims: tuple[int, int, int], flip: torch.Tensor, quarters: torch.Tensor):
+    """A TensorDict of observations and labels, each sample mirrored where ``flip`` and turned
+    ``quarters`` (a new TensorDict; see :func:`transform`)."""
     out = head_sample(batch).clone(False)
-    out["coarse_map"] = mirror_maps(batch["coarse_map"])
-    out["fine_map"] = mirror_maps(batch["fine_map"])
-    out["state"] = mirror_state(batch["state"], num_bins, history, num_categories)
+    label = batch["waypoint_bin"] if "waypoint_bin" in batch.keys() else torch.zeros(len(flip), dtype=torch.long)
+    no_command = torch.zeros(len(flip), 2)
+    out["coarse_map"], out["fine_map"], out["state"], label, _ = transform(
+        batch["coarse_map"], batch["fine_map"], batch["state"], label, no_command, dims, flip, quarters)
     if "waypoint_bin" in batch.keys():
-        out["waypoint_bin"] = mirror_label(batch["waypoint_bin"], num_bins)
+        out["waypoint_bin"] = label
     if "goal_angle" in batch.keys():
-        out["goal_angle"] = -batch["goal_angle"]
+        angle = torch.where(flip, -batch["goal_angle"], batch["goal_angle"]) + quarters * (math.pi / 2)
+        out["goal_angle"] = torch.remainder(angle + math.pi, 2 * math.pi) - math.pi  # (-pi, pi]
     return out

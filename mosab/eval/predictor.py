@@ -48,10 +48,12 @@ from mosab.io import atomic_write
 BUDGETS = {  # env steps per env (train, test), sample stride, epochs
     "tiny": (48, 24, 2, 1),
     "default": (9000, 1500, 2, 8),
-    "large": (27000, 3000, 2, 8),
+    "large": (27000, 1500, 2, 8),  # 3x the training data; the test data is default's, so the two compare
 }
 BEHAVIOURS = ("sgolam", "oracle", "random", "checkpoint")
-AUGMENTS = ("none", "mirror")
+#: none | mirror (left-right, p = 1/2) | rot90 (a uniform number of quarter turns) | mirror_rot90 (both: the
+#: square's 8 symmetries); see mosab/agents/mirror.py
+AUGMENTS = ("none", "mirror", "rot90", "mirror_rot90")
 
 
 @dataclass
@@ -316,17 +318,18 @@ def clone_mask(parts: list[Dataset], min_linear: float, relabel_turns: bool = Fa
                       for i, d in enumerate(parts)]).numpy()
 
 
-def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None,
-                     mirror: tuple[int, int, int] | None = None, actor_weight: float = 0.0,
+def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None, augment: str = "none",
+                     dims: tuple[int, int, int] | None = None, actor_weight: float = 0.0,
                      cloned: np.ndarray | None = None) -> float:
-    """Cross-entropy on the labels (``params``: what to train, default all).  With
-    ``mirror=(num_bins, history, num_categories)`` each sample is mirrored
-    left-right with probability 1/2 (:mod:`mosab.agents.mirror`).  With
-    ``actor_weight`` > 0 the actor's mean action also fits the behaviour's
-    (behaviour cloning: squared error in the policy's action space, that weight), on the
-    samples ``cloned`` marks (bool [M], default all; see :func:`_cloned`)."""
+    """Cross-entropy on the labels (``params``: what to train, default all).  ``augment``
+    (:data:`AUGMENTS`) mirrors and / or turns each sample (:func:`mosab.agents.mirror.augment`;
+    ``dims=(num_bins, history, num_categories)``).  With ``actor_weight`` > 0 the actor's mean
+    action also fits the behaviour's (behaviour cloning: squared error in the policy's action
+    space, that weight), on the samples ``cloned`` marks (bool [M], default all; see
+    :func:`_cloned`) that no quarter turn changed."""
     from mosab.agents import mirror as mir
 
+    mirror, rotate = augment in ("mirror", "mirror_rot90"), augment in ("rot90", "mirror_rot90")
     gen = torch.Generator().manual_seed(seed)
     opt = torch.optim.Adam(list(params if params is not None else net.parameters()), lr=lr)
     net.train()
@@ -335,20 +338,17 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
     for _ in range(epochs):
         order = torch.randperm(len(data), generator=gen).numpy()
         for coarse, fine, state, label, seen, command, idx in _batches(data, order, 256, net.bf16):
-            if mirror is not None:
-                flip = torch.rand(len(label), generator=gen) < 0.5
-                coarse = torch.where(flip[:, None, None, None], mir.mirror_maps(coarse), coarse)
-                fine = torch.where(flip[:, None, None, None], mir.mirror_maps(fine), fine)
-                state = torch.where(flip[:, None], mir.mirror_state(state, *mirror), state)
-                label = torch.where(flip, mir.mirror_label(label, mirror[0]), label)
-                command = torch.where(flip[:, None], mir.mirror_command(command), command)
+            holds = torch.ones(len(label), dtype=torch.bool)
+            if mirror or rotate:
+                coarse, fine, state, label, command, holds = mir.augment(coarse, fine, state, label, command, dims,
+                                                                         mirror, rotate, gen)
             with net.autocast():
                 feat = net.features(coarse, fine)
                 logits = net(coarse, fine, state, feat)
             loss = net.head.loss(logits.float(), {"waypoint_bin": label, "target_seen": seen}).mean()
             if actor_weight > 0:
                 target = net.action.from_env(command)
-                keep = cloned[idx].float()
+                keep = (cloned[idx] & holds).float()
                 error = ((net.action_mean(feat, state) - target) ** 2).sum(-1)
                 loss = loss + actor_weight * (error * keep).sum() / keep.sum().clamp(min=1.0)
             opt.zero_grad(set_to_none=True)
@@ -450,7 +450,7 @@ def run(cfg) -> dict:
     t1 = time.perf_counter()
     model = _new_model(cfg, train, num_bins, hist, cats)
     net = _Net(model, bf16).to(memory_format=torch.channels_last)
-    mirror = (num_bins, hist, cats) if augment == "mirror" else None
+    dims = (num_bins, hist, cats)
     if actor_weight > 0:
         from mosab.agents.policy import FusionBody
 
@@ -461,7 +461,8 @@ def run(cfg) -> dict:
     cloned = clone_mask(train_parts, actor_min_linear, relabel_turns)
     if actor_weight > 0:
         out["A_actor_samples_frac"] = round(float(cloned.mean()), 4)
-    train_supervised(net, train, epochs, float(p.lr), seed, mirror=mirror, actor_weight=actor_weight, cloned=cloned)
+    train_supervised(net, train, epochs, float(p.lr), seed, augment=augment, dims=dims, actor_weight=actor_weight,
+                     cloned=cloned)
     if p.get("save"):
         from mosab.agents.checkpoint_io import write_init
 
@@ -481,7 +482,7 @@ def run(cfg) -> dict:
         mapped_train, mapped_test = train.subset(train.seen), test.subset(test.seen)
         torch.manual_seed(seed)
         mapped_net = _Net(_new_model(cfg, train, num_bins, hist, cats), bf16).to(memory_format=torch.channels_last)
-        train_supervised(mapped_net, mapped_train, epochs, float(p.lr), seed, mirror=mirror)
+        train_supervised(mapped_net, mapped_train, epochs, float(p.lr), seed, augment=augment, dims=dims)
         for k, v in scores(_predict(mapped_net, mapped_test), mapped_test, num_bins).items():
             if k.endswith("_target_mapped"):
                 out[f"A_mapped_only_{k}"] = v
@@ -503,7 +504,8 @@ def run(cfg) -> dict:
         ck_net.head = fresh
         for q in ck_net.encoder.parameters():
             q.requires_grad_(False)
-        train_supervised(ck_net, train, epochs, float(p.lr), seed, params=fresh.parameters(), mirror=mirror)
+        train_supervised(ck_net, train, epochs, float(p.lr), seed, params=fresh.parameters(), augment=augment,
+                         dims=dims)
         variants["B_frozen_encoder"] = _predict(ck_net, test)
         out["checkpoint"] = str(cfg.checkpoint)
 

@@ -25,7 +25,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 from mosab import io, runinfo
 from mosab.agents.actions import LOG_PROB, POLICY_ACTION
 from mosab.agents.encoders import scale_maps
-from mosab.agents.mirror import head_sample, mirror_batch
+from mosab.agents.mirror import HEAD_AUGMENTS, head_sample, other_symmetries, transform_batch
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.precision import use_bf16
@@ -108,7 +108,12 @@ class Trainer:
         if self.lr_schedule not in LR_SCHEDULES:
             raise ConfigError(f"train.lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {self.lr_schedule!r}")
         self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
-        self.head_mirror = bool(t.get("head_mirror", False)) and self.model.head is not None
+        # train.head_mirror=true: run folders made before train.head_augment
+        self.head_augment = "mirror" if t.get("head_mirror") else str(t.get("head_augment", "none"))
+        if self.head_augment not in HEAD_AUGMENTS:
+            raise ConfigError(f"train.head_augment must be one of {', '.join(HEAD_AUGMENTS)}, got {self.head_augment!r}")
+        if self.model.head is None:
+            self.head_augment = "none"
         self.head_replay = self._head_replay(int(t.get("head_replay", 0)), int(t.minibatch), int(cfg.seed))
         if int(t.get("actor_warmup_updates", 0)) < 0:
             raise ConfigError(f"train.actor_warmup_updates must be >= 0 updates (0: off), got {t.actor_warmup_updates}")
@@ -274,15 +279,16 @@ class Trainer:
         return self._head_loss(self._scaled_maps(self.head_replay.sample()), None)
 
     def _head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
-        """The head's mean loss on a minibatch, and on its mirror image with
-        ``train.head_mirror``. ``shared``: the minibatch's shared map features if
+        """The head's mean loss on a minibatch, and on a copy in another of the view's
+        symmetries with ``train.head_augment``. ``shared``: the minibatch's shared map features if
         already computed (None: the encoder runs here); its gradient reaches the
         shared encoder under the gradient-stopping rule, or the head's own encoder."""
         loss = self._plain_head_loss(mb, shared)
-        if self.head_mirror:  # the same samples mirrored left-right, for the head alone
+        if self.head_augment != "none":  # the same samples mirrored and / or turned, for the head alone
             tc = self.task.task_cfg
-            mirrored = mirror_batch(mb, self.model.num_bins, tc.history, tc.num_categories)
-            loss = 0.5 * (loss + self._plain_head_loss(mirrored, None))
+            flip, quarters = other_symmetries(self.head_augment, mb.batch_size[0])  # torch's RNG: checkpointed
+            other = transform_batch(mb, (self.model.num_bins, tc.history, tc.num_categories), flip, quarters)
+            loss = 0.5 * (loss + self._plain_head_loss(other, None))
         return loss
 
     def _plain_head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
