@@ -136,3 +136,30 @@ def test_augment_turns_and_mirrors_consistently_and_keeps_commands_only_unturned
         base = label[i] if k < 4 else (-label[i]) % 12
         assert int(lab[i]) == int((base + 3 * (k % 4)) % 12)
     assert torch.equal(cmd[holds].abs(), command[holds].abs())
+
+
+def test_test_time_augmentation_turns_each_views_answer_back_into_the_samples_bins():
+    """A predictor that reads the direction slot (which moves as the label does) answers each
+    mirrored or turned view in that view's bins; averaged back, the answer is the sample's own."""
+    import contextlib
+
+    from mosab.eval.predictor import Dataset, _predict_symmetric
+
+    class ReadsDirection(torch.nn.Module):
+        bf16 = False
+
+        def autocast(self):
+            return contextlib.nullcontext()
+
+        def forward(self, coarse, fine, state):
+            return 10.0 * state[:, :12] + 0.01 * torch.arange(12.0)  # a small bias: views disagree unless undone
+
+    rng = np.random.default_rng(0)
+    m, dim = 40, 12 + 16 * 12 + 13
+    label = rng.integers(0, 12, m)
+    state = np.zeros((m, dim), np.float32)
+    state[np.arange(m), label] = 1.0
+    data = Dataset(rng.integers(0, 255, (m, 3, 8, 8), dtype=np.uint8), rng.integers(0, 255, (m, 3, 6, 6), dtype=np.uint8),
+                   state, label, label, np.zeros(m, bool), np.zeros(m, bool), np.zeros((m, 2), np.float32))
+    for augment in ("mirror", "rot90", "mirror_rot90"):
+        assert np.array_equal(_predict_symmetric(ReadsDirection(), data, augment, (12, 16, 6)), label), augment

@@ -21,7 +21,9 @@ policy's own rollouts (whose states differ from run to run):
      the target slot's nearest path (``model.target_hint``, read off the crop;
      else the most frequent bin);
    - **A_mapped_only** A trained and scored on the samples with the target on
-     the map only: whether the network can read the label where it is in view.
+     the map only: whether the network can read the label where it is in view;
+   - **A_scratch_symmetric** (with ``augment``) A's distributions averaged over
+     the symmetries it trained on (test-time augmentation).
 
 Each reports top-1 and within-one-bin, overall and split by whether the target
 is on the map.  B >> C: the head is starved; A >> B: the encoder is starved;
@@ -279,6 +281,28 @@ def _predict(net, data: Dataset, features_only: bool = False) -> np.ndarray:
     return torch.cat(out).float().numpy() if features_only else torch.cat(out).numpy()
 
 
+def _predict_symmetric(net, data: Dataset, augment: str, dims: tuple[int, int, int]) -> np.ndarray:
+    """The arg-max of the head's distributions averaged over the symmetries ``augment`` trained
+    on (test-time augmentation), each turned back into the sample's own bins."""
+    from mosab.agents import mirror as mir
+
+    nb = dims[0]
+    group = [(f, q) for f in ((False, True) if "mirror" in augment else (False,))
+             for q in (range(4) if "rot90" in augment else (0,))]
+    net.eval()
+    out = []
+    with torch.no_grad(), net.autocast():
+        for coarse, fine, state, label, _, command, _ in _batches(data, np.arange(len(data)), 512, net.bf16):
+            n, total = len(label), 0.0
+            for f, q in group:
+                flip, quarters = torch.full((n,), f), torch.full((n,), q)
+                c, fi, st, _, _ = mir.transform(coarse, fine, state, label, command, dims, flip, quarters)
+                where = (((-1 if f else 1) * torch.arange(nb)) + q * (nb // 4)) % nb  # bin k's place in the view
+                total = total + net(c, fi, st).float().softmax(-1)[:, where]
+            out.append(total.argmax(-1))
+    return torch.cat(out).numpy()
+
+
 def _predict_actions(net, data: Dataset) -> np.ndarray:
     """float32 [M, 2]: the env command of the actor's mean action on each sample."""
     net.eval()
@@ -476,6 +500,8 @@ def run(cfg) -> dict:
     if actor_weight > 0:
         out.update(action_scores(_predict_actions(net, test), test, "A_actor"))
     variants["A_scratch"] = _predict(net, test)
+    if augment != "none":
+        variants["A_scratch_symmetric"] = _predict_symmetric(net, test, augment, dims)
     out["A_train_top1"] = scores(_predict(net, train), train, num_bins)["top1"]
     t_a = time.perf_counter() - t1
     if train.seen.any() and test.seen.any():  # capacity: can it read the label where the target is in view?
