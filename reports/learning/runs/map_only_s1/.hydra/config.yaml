@@ -25,6 +25,7 @@ model:
   hidden: 64
   map_proj: 32
   critic_map_grad: true
+  critic_privileged: false
   init: null
   mapped_direction: false
   direction_filter_s: 0.0
@@ -127,6 +128,7 @@ train:
   minibatch: 512
   epochs: 2
   lr: 0.0003
+  lr_schedule: linear
   adam_eps: 1.0e-05
   clip: 0.1
   entropy: 0.0
@@ -174,6 +176,7 @@ bench:
     actor_min_linear: 0.0
     relabel: null
     relabel_steps: null
+    relabel_turns: false
     augment: none
     train_scenes: null
     cache: null

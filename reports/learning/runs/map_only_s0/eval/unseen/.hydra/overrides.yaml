@@ -1,5 +1,5 @@
 - command=eval
-- checkpoint=/work/runs/mo2m_s0
+- checkpoint=/work/runs/molr2m_s0
 - preset=quickstart
 - train.threads=1
 - scenes.split=test

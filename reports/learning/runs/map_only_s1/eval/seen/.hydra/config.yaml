@@ -37,6 +37,7 @@ model:
   hidden: 64
   map_proj: 32
   critic_map_grad: true
+  critic_privileged: false
   init: null
   mapped_direction: false
   direction_filter_s: 0.0
@@ -83,7 +84,7 @@ seed: 0
 device: cpu
 command: eval
 what: null
-checkpoint: /work/runs/mo2m_s1
+checkpoint: /work/runs/molr2m_s1
 shipped: false
 world:
   num_envs: 64
@@ -146,6 +147,7 @@ train:
   minibatch: 512
   epochs: 2
   lr: 0.0003
+  lr_schedule: constant
   adam_eps: 1.0e-05
   clip: 0.1
   entropy: 0.0
@@ -154,7 +156,7 @@ train:
   gamma: 0.99
   gae_lambda: 0.95
   reward_scale: 1.0
-  head_mirror: false
+  head_augment: none
   actor_warmup_updates: 0
   head_replay: 0
   head_labels: rollout

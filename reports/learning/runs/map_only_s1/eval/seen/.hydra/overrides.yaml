@@ -1,5 +1,5 @@
 - command=eval
-- checkpoint=/work/runs/mo2m_s1
+- checkpoint=/work/runs/molr2m_s1
 - preset=quickstart
 - train.threads=1
 - scenes.split=train
