@@ -216,17 +216,19 @@ def _check_model_init(path, tmp_path):
         Trainer(config(f"model.init={tmp_path}/missing.pt"), tmp_path / "d")
 
 
-def test_bench_predictor_cache_reads_back_the_same_data_and_mirror_trains(tmp_path):
+def test_bench_predictor_cache_reads_back_the_same_data_and_symmetries_train(tmp_path):
     """A second run with the same cache rolls nothing and scores the same datasets."""
     common = ("bench", "predictor", "preset=smoke", "bench.predictor.budget=tiny", f"bench.predictor.cache={tmp_path}/c")
     first = run_mosab(*common, f"hydra.run.dir={tmp_path}/a", cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     cached = sorted(p.name for p in (tmp_path / "c").iterdir())
     assert len(cached) == 2 and cached[0].startswith("test-") and cached[1].startswith("train-")
-    second = run_mosab(*common, "bench.predictor.augment=mirror", f"hydra.run.dir={tmp_path}/b", cwd=tmp_path)
+    second = run_mosab(*common, "bench.predictor.augment=mirror_rot90", f"hydra.run.dir={tmp_path}/b", cwd=tmp_path)
     assert second.returncode == 0, second.stderr
     a, b = (json.loads(r.stdout.strip().splitlines()[-1]) for r in (first, second))
-    assert b["augment"] == "mirror" and b["collect_s"] < a["collect_s"]
+    assert b["augment"] == "mirror_rot90" and b["collect_s"] < a["collect_s"]
+    # the symmetric readout is scored beside A's own where A trained on symmetries
+    assert "A_scratch_symmetric_top1" not in a and 0 <= b["A_scratch_symmetric_top1_target_unmapped"] <= 1
     for key in ("train_samples", "test_samples", "test_target_mapped_frac", "D_majority_top1", "D_mapped_bearing_top1"):
         assert a[key] == b[key]
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == cached
