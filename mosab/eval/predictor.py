@@ -456,7 +456,8 @@ def run(cfg) -> dict:
                  "relabel_env_steps": relabel_steps * int(cfg.world.num_envs),
                  "augment": str(p.get("augment", "none")), "actor_weight": actor_weight,
                  "actor_min_linear": actor_min_linear, "relabel_turns": relabel_turns,
-                 "train_scenes": int(p.train_scenes if p.get("train_scenes") is not None else cfg.scenes.num_scenes)}
+                 "train_scenes": int(p.train_scenes if p.get("train_scenes") is not None else cfg.scenes.num_scenes),
+                 "torch_threads": int(cfg.train.threads)}  # "threads" (bench.threads) are the rollouts' numba threads
 
     def laid_out(model_cfg) -> tuple[Dataset, Dataset]:  # each part's states as model_cfg reads them
         parts = [for_model(d, cfg, model_cfg) for d in train_parts]
