@@ -151,8 +151,8 @@ def test_bench_sb3_without_stable_baselines3_is_a_config_error(monkeypatch):
 def test_bench_predictor_contract(tmp_path):
     """Datasets from SGoLAM rollouts; variants A-D scored on unseen apartments (tiny budget)."""
     run_dir = tmp_path / "train"
-    res = run_mosab("train", "preset=smoke", "eval.after_train=false", "train.eval_every=0", f"hydra.run.dir={run_dir}",
-                    cwd=tmp_path)
+    res = run_mosab("train", "preset=smoke", "eval.after_train=false", "train.eval_every=0", "train.head_augment=rot90",
+                    f"hydra.run.dir={run_dir}", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     res = run_mosab("bench", "predictor", "preset=smoke", "bench.predictor.budget=tiny", f"checkpoint={run_dir}",
                     f"bench.predictor.save={tmp_path}/init.pt", "bench.predictor.actor_weight=1.0",
@@ -167,6 +167,8 @@ def test_bench_predictor_contract(tmp_path):
             assert value != value or 0.0 <= value <= 1.0  # NaN only when no test sample is of that kind
         assert result[f"{variant}_top1"] <= result[f"{variant}_within1"]
     assert result["top1_unseen_apartments"] == result["A_scratch_top1"]
+    # its head learnt quarter turns in PPO: also read over the 4 turns of each sample
+    assert 0.0 <= result["C_checkpoint_head_symmetric_top1"] <= 1.0 and "A_scratch_symmetric_top1" not in result
     for key in ("top1_target_mapped", "top1_target_unmapped"):
         assert key in result
     assert result["saved"] == f"{tmp_path}/init.pt" and result["actor_weight"] == 1.0

@@ -23,7 +23,8 @@ policy's own rollouts (whose states differ from run to run):
    - **A_mapped_only** A trained and scored on the samples with the target on
      the map only: whether the network can read the label where it is in view;
    - **A_scratch_symmetric** (with ``augment``) A's distributions averaged over
-     the symmetries it trained on (test-time augmentation).
+     the symmetries it trained on (test-time augmentation); likewise
+     **C_checkpoint_head_symmetric** for a head PPO trained with ``train.head_augment``.
 
 Each reports top-1 and within-one-bin, overall and split by whether the target
 is on the map.  B >> C: the head is starved; A >> B: the encoder is starved;
@@ -524,6 +525,9 @@ def run(cfg) -> dict:
         ck.modules().load_state_dict(st["model"])
         ck_net = _Net(ck, bf16).to(memory_format=torch.channels_last)
         variants["C_checkpoint_head"] = _predict(ck_net, test)
+        ck_augment = str(ck_cfg.train.get("head_augment", "none"))  # what its head trained on in PPO
+        if ck_augment != "none":
+            variants["C_checkpoint_head_symmetric"] = _predict_symmetric(ck_net, test, ck_augment, dims)
         if ck_net.actor is not None and ck.action.dim == 2:  # how close it drives to the behaviour
             out.update(action_scores(_predict_actions(ck_net, test), test, "C_checkpoint_actor"))
         # B: its encoder frozen, a new head of the same shape trained on its features
