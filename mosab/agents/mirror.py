@@ -39,17 +39,23 @@ def mirror_maps(maps: torch.Tensor) -> torch.Tensor:
 
 def mirror_state(state: torch.Tensor, num_bins: int, history: int, num_categories: int) -> torch.Tensor:
     """The state vector [N, D] of the mirrored world (:mod:`mosab.task.state`)."""
+    out = _permute_bins(state, mirror_bins(num_bins).to(state.device), num_bins, history, num_categories)
+    at = slots(num_bins, history, num_categories)["prev_action"]
+    out[:, at] = mirror_command(state[:, at])
+    return out
+
+
+def _permute_bins(state: torch.Tensor, perm: torch.Tensor, num_bins: int, history: int,
+                  num_categories: int) -> torch.Tensor:
+    """A copy of the state vectors [N, D] with every per-bin slot permuted by ``perm``: the
+    direction input, each past prediction and the 0-2 hint slots that end the vector."""
     sl = slots(num_bins, history, num_categories)
     base = state_dim(num_bins, history, num_categories)
-    perm = mirror_bins(num_bins).to(state.device)
     out = state.clone()
     out[:, sl["direction"]] = state[:, sl["direction"]][:, perm]
-    # the state ends in 0-2 per-bin hint slots (frontier, target): each mirrors as the direction does
-    hints = state[:, base:].reshape(len(state), -1, num_bins)
-    out[:, base:] = hints[..., perm].reshape(len(state), -1)
+    out[:, base:] = state[:, base:].reshape(len(state), -1, num_bins)[..., perm].reshape(len(state), -1)
     hist = state[:, sl["pred_history"]].reshape(len(state), history, num_bins)
     out[:, sl["pred_history"]] = hist[..., perm].reshape(len(state), history * num_bins)
-    out[:, sl["prev_action"]] = mirror_command(state[:, sl["prev_action"]])
     return out
 
 
@@ -68,15 +74,7 @@ def rotate_maps(maps: torch.Tensor, quarters: int) -> torch.Tensor:
 
 def rotate_state(state: torch.Tensor, num_bins: int, history: int, num_categories: int, quarters: int) -> torch.Tensor:
     """The state vector [N, D] of the turned view: every per-bin slot moves as the label does."""
-    sl = slots(num_bins, history, num_categories)
-    base = state_dim(num_bins, history, num_categories)
-    perm = rotate_bins(num_bins, quarters).to(state.device)
-    out = state.clone()
-    out[:, sl["direction"]] = state[:, sl["direction"]][:, perm]
-    out[:, base:] = state[:, base:].reshape(len(state), -1, num_bins)[..., perm].reshape(len(state), -1)
-    hist = state[:, sl["pred_history"]].reshape(len(state), history, num_bins)
-    out[:, sl["pred_history"]] = hist[..., perm].reshape(len(state), history * num_bins)
-    return out
+    return _permute_bins(state, rotate_bins(num_bins, quarters).to(state.device), num_bins, history, num_categories)
 
 
 def rotate_label(bins: torch.Tensor, num_bins: int, quarters: int) -> torch.Tensor:
