@@ -171,7 +171,7 @@ bench:
   predictor:             # `bench predictor` (mosab/eval/predictor.py); checkpoint=<run> adds variants B and C
     behaviour: sgolam    # whose rollouts make the datasets: sgolam | oracle | random | checkpoint
     action_noise: 0.0    # Gaussian noise added to the behaviour's actions (e.g. a noisy oracle)
-    budget: default      # tiny | default (<= 15 min on 2 cores) | large (3x the train data)
+    budget: default      # tiny | default (<= 15 min on 2 cores) | large (3x the train data, the same test data)
     epochs: null         # supervised epochs (null: the budget's)
     lr: 5.0e-4           # Adam, for variants A and B
     save: null           # a file: variant A's encoder + head, for `model.init=<file>` (+ablation=pretrained)
@@ -189,7 +189,7 @@ bench:
     # are where it needs them), and the labeller skips its opening scan, a turn on the clock and not on the state;
     # PPO from such a clone stands still (-36.7 pp unseen at 0.6M, reports/clone-variants-0.6M)
     relabel_turns: false
-    augment: none        # none | mirror: A (and B) also learn from samples mirrored left-right
+    augment: none        # none | mirror | rot90 | mirror_rot90: A (and B) also learn from samples mirrored left-right and / or turned by quarter turns (A_scratch_symmetric: its answers averaged over them)
     train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
     cache: null          # a folder: keep the datasets there and read them back when nothing that makes them changed
 
