@@ -189,7 +189,9 @@ bench:
     # are where it needs them), and the labeller skips its opening scan, a turn on the clock and not on the state;
     # PPO from such a clone stands still (-36.7 pp unseen at 0.6M, reports/clone-variants-0.6M)
     relabel_turns: false
-    augment: none        # none | mirror | rot90 | mirror_rot90: A (and B) also learn from samples mirrored left-right and / or turned by quarter turns (A_scratch_symmetric: its answers averaged over them)
+    # none | mirror | rot90 | mirror_rot90: A (and B) also learn from samples mirrored left-right and / or turned by
+    # quarter turns (mosab/agents/mirror.py); A_scratch_symmetric scores A's answers averaged over those symmetries
+    augment: none
     train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
     cache: null          # a folder: keep the datasets there and read them back when nothing that makes them changed
 
