@@ -126,7 +126,7 @@ def test_augment_turns_and_mirrors_consistently_and_keeps_commands_only_unturned
     state = torch.zeros(64, 12 + 16 * 12 + 13)
     state[torch.arange(64), label] = 1.0  # a direction input that equals the label
     command = torch.rand(64, 2)
-    c, f, s, lab, cmd, holds = augment(coarse, fine, state, label, command, (12, 16, 6), True, True, gen)
+    c, f, s, lab, cmd, holds = augment(coarse, fine, state, label, command, (12, 16, 6), "mirror_rot90", gen)
     assert torch.equal(s[:, :12].argmax(1), lab)  # per-bin slots move with the label
     assert 5 < int(holds.sum()) < 30  # ~1/4 unturned
     # every sample is one of the square's 8 symmetries of the original

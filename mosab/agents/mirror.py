@@ -103,33 +103,35 @@ def transform(coarse, fine, state, label, command, dims: tuple[int, int, int], f
     return coarse, fine, state, label, command
 
 
-def augment(coarse, fine, state, label, command, dims: tuple[int, int, int], mirror: bool, rotate: bool,
-            gen: torch.Generator):
-    """A minibatch with each sample mirrored (probability 1/2, with ``mirror``) and turned by a
-    uniform number of quarter turns (with ``rotate``); ``dims=(num_bins, history, num_categories)``.
+#: the symmetries an augmentation draws from (bench.predictor.augment, train.head_augment)
+AUGMENTS = ("none", "mirror", "rot90", "mirror_rot90")
+
+
+def group(mode: str) -> list[tuple[bool, int]]:
+    """The (mirrored, quarter turns) symmetries of :data:`AUGMENTS` ``mode``, the identity first."""
+    flips = (False, True) if mode in ("mirror", "mirror_rot90") else (False,)
+    return [(f, q) for f in flips for q in (range(4) if mode in ("rot90", "mirror_rot90") else (0,))]
+
+
+def augment(coarse, fine, state, label, command, dims: tuple[int, int, int], mode: str, gen: torch.Generator):
+    """A minibatch with each sample mirrored (probability 1/2) and / or turned by a uniform number
+    of quarter turns, as ``mode`` allows; ``dims=(num_bins, history, num_categories)``.
     Returns the five tensors and a bool [N] of the samples whose ``command`` still holds (not turned)."""
-    n = len(label)
-    flip = torch.rand(n, generator=gen) < 0.5 if mirror else torch.zeros(n, dtype=torch.bool)
-    quarters = torch.randint(4, (n,), generator=gen) if rotate else torch.zeros(n, dtype=torch.long)
+    n, flips, turns = len(label), {f for f, _ in group(mode)}, {q for _, q in group(mode)}
+    flip = torch.rand(n, generator=gen) < 0.5 if len(flips) > 1 else torch.zeros(n, dtype=torch.bool)
+    quarters = torch.randint(4, (n,), generator=gen) if len(turns) > 1 else torch.zeros(n, dtype=torch.long)
     return *transform(coarse, fine, state, label, command, dims, flip, quarters), quarters == 0
 
 
-#: train.head_augment: which symmetry the head's extra copy of each minibatch takes
-HEAD_AUGMENTS = ("none", "mirror", "rot90", "mirror_rot90")
-
-
 def other_symmetries(mode: str, n: int, gen: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-    """(flip, quarters) [N] of a symmetry other than the identity for each of n samples:
-    ``mirror`` every one mirrored, ``rot90`` 1-3 quarter turns, ``mirror_rot90`` one of the
-    square's 7 others, uniformly."""
-    if mode == "mirror":
-        return torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.long)
-    if mode == "rot90":
-        return torch.zeros(n, dtype=torch.bool), torch.randint(1, 4, (n,), generator=gen)
-    if mode == "mirror_rot90":
-        e = torch.randint(1, 8, (n,), generator=gen)
-        return e >= 4, e % 4
-    raise ValueError(f"no symmetry other than the identity for {mode!r}")
+    """(flip, quarters) [N]: for each of n samples one of ``mode``'s symmetries other than the
+    identity, uniformly (``mirror``: every sample mirrored)."""
+    others = group(mode)[1:]
+    if not others:
+        raise ValueError(f"no symmetry other than the identity for {mode!r}")
+    pick = torch.randint(len(others), (n,), generator=gen) if len(others) > 1 else torch.zeros(n, dtype=torch.long)
+    table = torch.tensor(others)
+    return table[pick, 0].bool(), table[pick, 1]
 
 
 def mirror_command(command: torch.Tensor) -> torch.Tensor:

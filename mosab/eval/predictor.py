@@ -45,6 +45,7 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf, open_dict
 
+from mosab.agents.mirror import AUGMENTS  # none | mirror | rot90 | mirror_rot90
 from mosab.errors import ConfigError
 from mosab.io import atomic_write
 
@@ -54,9 +55,6 @@ BUDGETS = {  # env steps per env (train, test), sample stride, epochs
     "large": (27000, 1500, 2, 8),  # 3x the training data; the test data is default's, so the two compare
 }
 BEHAVIOURS = ("sgolam", "oracle", "random", "checkpoint")
-#: none | mirror (left-right, p = 1/2) | rot90 (a uniform number of quarter turns) | mirror_rot90 (both: the
-#: square's 8 symmetries); see mosab/agents/mirror.py
-AUGMENTS = ("none", "mirror", "rot90", "mirror_rot90")
 
 
 @dataclass
@@ -288,17 +286,16 @@ def _predict_symmetric(net, data: Dataset, augment: str, dims: tuple[int, int, i
     from mosab.agents import mirror as mir
 
     nb = dims[0]
-    group = [(f, q) for f in ((False, True) if "mirror" in augment else (False,))
-             for q in (range(4) if "rot90" in augment else (0,))]
+    bins = torch.arange(nb)
     net.eval()
     out = []
     with torch.no_grad(), net.autocast():
         for coarse, fine, state, label, _, command, _ in _batches(data, np.arange(len(data)), 512, net.bf16):
             n, total = len(label), 0.0
-            for f, q in group:
+            for f, q in mir.group(augment):
                 flip, quarters = torch.full((n,), f), torch.full((n,), q)
                 c, fi, st, _, _ = mir.transform(coarse, fine, state, label, command, dims, flip, quarters)
-                where = (((-1 if f else 1) * torch.arange(nb)) + q * (nb // 4)) % nb  # bin k's place in the view
+                where = mir.rotate_label(mir.mirror_label(bins, nb) if f else bins, nb, q)  # bin k in the view
                 total = total + net(c, fi, st).float().softmax(-1)[:, where]
             out.append(total.argmax(-1))
     return torch.cat(out).numpy()
@@ -354,7 +351,6 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
     :func:`_cloned`) that no quarter turn changed."""
     from mosab.agents import mirror as mir
 
-    mirror, rotate = augment in ("mirror", "mirror_rot90"), augment in ("rot90", "mirror_rot90")
     gen = torch.Generator().manual_seed(seed)
     opt = torch.optim.Adam(list(params if params is not None else net.parameters()), lr=lr)
     net.train()
@@ -364,9 +360,9 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
         order = torch.randperm(len(data), generator=gen).numpy()
         for coarse, fine, state, label, seen, command, idx in _batches(data, order, 256, net.bf16):
             holds = torch.ones(len(label), dtype=torch.bool)
-            if mirror or rotate:
+            if augment != "none":
                 coarse, fine, state, label, command, holds = mir.augment(coarse, fine, state, label, command, dims,
-                                                                         mirror, rotate, gen)
+                                                                         augment, gen)
             with net.autocast():
                 feat = net.features(coarse, fine)
                 logits = net(coarse, fine, state, feat)

@@ -25,7 +25,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 from mosab import io, runinfo
 from mosab.agents.actions import LOG_PROB, POLICY_ACTION
 from mosab.agents.encoders import scale_maps
-from mosab.agents.mirror import HEAD_AUGMENTS, head_sample, other_symmetries, transform_batch
+from mosab.agents.mirror import AUGMENTS, head_sample, other_symmetries, transform_batch
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.precision import use_bf16
@@ -110,8 +110,8 @@ class Trainer:
         self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
         # train.head_mirror=true: run folders made before train.head_augment
         self.head_augment = "mirror" if t.get("head_mirror") else str(t.get("head_augment", "none"))
-        if self.head_augment not in HEAD_AUGMENTS:
-            raise ConfigError(f"train.head_augment must be one of {', '.join(HEAD_AUGMENTS)}, got {self.head_augment!r}")
+        if self.head_augment not in AUGMENTS:
+            raise ConfigError(f"train.head_augment must be one of {', '.join(AUGMENTS)}, got {self.head_augment!r}")
         if self.model.head is None:
             self.head_augment = "none"
         self.head_replay = self._head_replay(int(t.get("head_replay", 0)), int(t.minibatch), int(cfg.seed))
