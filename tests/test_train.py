@@ -154,7 +154,7 @@ def test_every_ablation_composes_and_trains(tmp_path):
     (tmp_path / "pretrained").mkdir()
     write_init(tmp_path / "pretrained" / "cpu.pt", trainer(tmp_path / "init").model, {"made_by": "this test"})
     write_init(tmp_path / "pretrained" / "bc.pt", trainer(tmp_path / "init").model, {"made_by": "this test"}, actor=True)
-    for name in ("bc_target_hint.pt", "bc_target_hint_moving.pt"):
+    for name in ("bc_target_hint.pt", "bc_target_hint_moving.pt", "bc_target_hint_moving_sym.pt"):
         write_init(tmp_path / "pretrained" / name, trainer(tmp_path / "init", "+ablation=target_hint").model,
                    {"made_by": "this test"}, actor=True)
     # one evaluation block per arm, of the smoke preset's episodes (paper_length's 3,500 steps are train.task's)
