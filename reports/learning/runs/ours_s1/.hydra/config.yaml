@@ -39,7 +39,7 @@ model:
   map_proj: 32
   critic_map_grad: true
   critic_privileged: false
-  init: /work/bc/bc_th_moving.pt
+  init: pretrained/bc_target_hint_moving_sym.pt
   mapped_direction: false
   direction_filter_s: 0.0
   history_frame: made
@@ -141,7 +141,7 @@ obs:
   trace_radius_m: 0.065
   palette: {}
 train:
-  total_steps: 1851392
+  total_steps: 1564672
   task: {}
   num_envs: ${world.num_envs}
   rollout_steps: 64
@@ -157,7 +157,7 @@ train:
   gamma: 0.99
   gae_lambda: 0.95
   reward_scale: 1.0
-  head_mirror: false
+  head_augment: mirror_rot90
   actor_warmup_updates: 10
   head_replay: 0
   head_labels: rollout

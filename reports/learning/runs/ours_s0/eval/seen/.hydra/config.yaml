@@ -84,7 +84,7 @@ seed: 0
 device: cpu
 command: eval
 what: null
-checkpoint: /work/runs/lr2m_s0
+checkpoint: /work/runs/symclone_s0
 shipped: false
 world:
   num_envs: 64
@@ -156,7 +156,7 @@ train:
   gamma: 0.99
   gae_lambda: 0.95
   reward_scale: 1.0
-  head_mirror: false
+  head_augment: none
   actor_warmup_updates: 0
   head_replay: 0
   head_labels: rollout

@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /work/runs/lr2m_s1/eval/seen
+    dir: /work/runs/symclone_s1/eval/seen
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -112,18 +112,18 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/work/runs/lr2m_s1/eval/seen
+    - hydra.run.dir=/work/runs/symclone_s1/eval/seen
     - hydra.mode=RUN
     task:
     - command=eval
-    - checkpoint=/work/runs/lr2m_s1
+    - checkpoint=/work/runs/symclone_s1
     - preset=quickstart
     - train.threads=1
     - scenes.split=train
   job:
     name: cli
     chdir: false
-    override_dirname: checkpoint=/work/runs/lr2m_s1,command=eval,preset=quickstart,scenes.split=train,train.threads=1
+    override_dirname: checkpoint=/work/runs/symclone_s1,command=eval,preset=quickstart,scenes.split=train,train.threads=1
     id: ???
     num: ???
     config_name: config
@@ -137,7 +137,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/frozen/r56
+    cwd: /work/frozen/r58
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -148,7 +148,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/runs/lr2m_s1/eval/seen
+    output_dir: /work/runs/symclone_s1/eval/seen
     choices:
       preset: quickstart
       agent: null

@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /work/runs/lr2m_s1/eval/unseen_paper
+    dir: /work/runs/symclone_s1/eval/unseen_paper
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -112,11 +112,11 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/work/runs/lr2m_s1/eval/unseen_paper
+    - hydra.run.dir=/work/runs/symclone_s1/eval/unseen_paper
     - hydra.mode=RUN
     task:
     - command=eval
-    - checkpoint=/work/runs/lr2m_s1
+    - checkpoint=/work/runs/symclone_s1
     - preset=quickstart
     - train.threads=1
     - scenes.split=test
@@ -127,7 +127,7 @@ hydra:
   job:
     name: cli
     chdir: false
-    override_dirname: checkpoint=/work/runs/lr2m_s1,command=eval,eval.episodes_per_scene=6,eval.num_scenes=20,preset=quickstart,scenes.split=test,task.k_max=6,task.max_steps=3500,train.threads=1
+    override_dirname: checkpoint=/work/runs/symclone_s1,command=eval,eval.episodes_per_scene=6,eval.num_scenes=20,preset=quickstart,scenes.split=test,task.k_max=6,task.max_steps=3500,train.threads=1
     id: ???
     num: ???
     config_name: config
@@ -141,7 +141,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/frozen/r56
+    cwd: /work/frozen/r58
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -152,7 +152,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/runs/lr2m_s1/eval/unseen_paper
+    output_dir: /work/runs/symclone_s1/eval/unseen_paper
     choices:
       preset: quickstart
       agent: null

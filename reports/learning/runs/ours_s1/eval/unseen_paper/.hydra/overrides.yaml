@@ -1,5 +1,5 @@
 - command=eval
-- checkpoint=/work/runs/lr2m_s1
+- checkpoint=/work/runs/symclone_s1
 - preset=quickstart
 - train.threads=1
 - scenes.split=test
