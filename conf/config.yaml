@@ -216,7 +216,7 @@ report:                  # `mosab report <folders> [name=...]`, and after every 
 
 export:                  # `mosab export checkpoint=<run dir, file or shipped name>`: a standalone policy file for a robot
   format: torch_export   # torch_export: an ExportedProgram (.pt2) that loads with plain torch, without mosab | checkpoint: a shipped agent (mosab/ship.py)
-  out: null              # null: <run dir>/export/policy.pt2 (for a checkpoint file: <name>.pt2 next to it); checkpoint: checkpoints/<name>.pt
+  out: null              # null: <run dir>/export/policy.pt2; a shipped agent (its name or a file of checkpoints/): ./<name>.pt2 in the working directory; another checkpoint file: <name>.pt2 next to it; checkpoint: checkpoints/<name>.pt
   name: null             # checkpoint: the shipped agent's name (null: the run's arm); `mosab eval checkpoint=<name>`
   # The paper's real-robot knobs, recorded in the file's metadata (mosab.json):
   action_scale: 0.55     # applied inside the program: its action output is what the robot gets

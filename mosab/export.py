@@ -217,9 +217,17 @@ def _options(cfg) -> dict:
     return {"format": fmt, "out": ex.get("out"), "name": ex.get("name"), **knobs}
 
 
-def default_out(checkpoint: Path) -> Path:
-    """``<run dir>/export/policy.pt2``, or ``<name>.pt2`` next to a checkpoint file."""
-    return checkpoint / EXPORT_DIR / PROGRAM_FILE if checkpoint.is_dir() else checkpoint.with_suffix(".pt2")
+def default_out(src: Path, ck_path: Path) -> Path:
+    """``<run dir>/export/policy.pt2`` for a run folder; ``./<name>.pt2`` in the working
+    directory for a shipped agent (its folder sits inside the package when mosab is
+    installed); ``<name>.pt2`` next to any other checkpoint file."""
+    from mosab.agents.checkpoint_io import shipped_dir
+
+    if src.is_dir():
+        return src / EXPORT_DIR / PROGRAM_FILE
+    if ck_path.resolve().parent == shipped_dir().resolve():
+        return Path.cwd() / ck_path.with_suffix(".pt2").name
+    return ck_path.with_suffix(".pt2")
 
 
 def export(cfg) -> dict:
@@ -244,7 +252,7 @@ def export(cfg) -> dict:
     temperature = opts["temperature"] * float(ck_cfg.model.head.get("temperature", 1.0))  # as load_agent
     program = export_program(model, ck_cfg, temperature, opts["action_scale"])
     meta = metadata(ck_cfg, ck_path, opts, temperature, model.head is not None)
-    out = Path(opts["out"]).expanduser() if opts["out"] else default_out(src if src.exists() else ck_path)
+    out = Path(opts["out"]).expanduser() if opts["out"] else default_out(src, ck_path)
     io.atomic_write(out, lambda p: torch.export.save(program, p, extra_files={META_FILE: json.dumps(meta)}))
     return {"out": str(out), "format": opts["format"], "checkpoint": str(ck_path),
             **{k: opts[k] for k in ("action_scale", "temperature", "inflate_m")},

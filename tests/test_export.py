@@ -241,6 +241,32 @@ def test_every_action_parametrisation_and_head_exports_like_the_agent(tmp_path, 
         np.testing.assert_allclose(pred.numpy(), np.concatenate(rec["prediction"]), atol=1e-5)
 
 
+def test_a_shipped_agent_exports_to_the_working_directory_not_beside_itself(tmp_path, monkeypatch):
+    """A shipped agent's folder is inside the package when mosab is installed: by name or
+    as a file of it, the program lands in the working directory; export.out still wins."""
+    with initialize_config_module("mosab.conf", version_base="1.3"):
+        cfg = compose("config", overrides=["command=export", "preset=smoke", "world.num_envs=2"])
+    task = build_task(cfg)
+    from mosab.agents.policy import build_model
+
+    model = build_model(cfg, task.observe(), task.num_bins, cfg.task.history, cfg.task.num_categories)
+    shipped, work = tmp_path / "shipped", tmp_path / "work"
+    shipped.mkdir()
+    work.mkdir()
+    torch.save({"config": OmegaConf.to_container(cfg, resolve=True), "model": model.modules().state_dict()},
+               shipped / "tiny.pt")
+    monkeypatch.setenv("MOSAB_CHECKPOINTS", str(shipped))
+    monkeypatch.chdir(work)
+    for checkpoint in ("tiny", str(shipped / "tiny.pt")):
+        (work / "tiny.pt2").unlink(missing_ok=True)
+        summary = export.export(OmegaConf.merge(cfg, {"checkpoint": checkpoint}))
+        assert summary["out"] == str(work / "tiny.pt2") and (work / "tiny.pt2").is_file()
+        assert summary["checkpoint"] == str(shipped / "tiny.pt")
+    assert sorted(p.name for p in shipped.iterdir()) == ["tiny.pt"]
+    summary = export.export(OmegaConf.merge(cfg, {"checkpoint": "tiny", "export": {"out": str(tmp_path / "r.pt2")}}))
+    assert summary["out"] == str(tmp_path / "r.pt2") and (tmp_path / "r.pt2").is_file()
+
+
 def test_a_run_folders_checkpoint_is_its_best_or_its_latest_as_eval_pick_says(tmp_path):
     from mosab.errors import ConfigError
 
