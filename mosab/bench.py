@@ -14,14 +14,14 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from mosab import io
+from mosab.bench_sb3 import bench_sb3  # stable-baselines3, an optional extra, is imported only when it runs
+from mosab.bench_updates import fresh_batch, time_train_updates, train_update
 from mosab.errors import ConfigError
 from mosab.precision import native_bf16
 from mosab.runinfo import cpu_model, set_threads
 
 
 def run(cfg, run_dir):
-    from mosab.bench_sb3 import bench_sb3  # its own module: stable-baselines3 is an optional extra
-
     benches = {"world": bench_world, "env": bench_env, "train": bench_train, "fuzz": bench_fuzz, "sb3": bench_sb3,
                "predictor": bench_predictor, "adaptation": bench_adaptation}
     if cfg.what not in benches:
@@ -188,25 +188,6 @@ def bench_env(cfg) -> dict:
             "memory_mb_per_env": round(per_env / n / 2**20, 2)}
 
 
-def _fresh_batch(trainer):
-    """A new rollout with its advantages, the modules back in training mode: what
-    ``mosab train`` hands to the update."""
-    trainer.modules.eval()
-    batch = trainer.collect()
-    trainer.advantages(batch)
-    trainer.modules.train()
-    return batch
-
-
-def train_update(trainer) -> float:
-    """One full PPO update as ``mosab train`` runs it (collect, advantages, update);
-    returns the seconds in the update phase."""
-    batch = _fresh_batch(trainer)
-    t0 = time.perf_counter()
-    trainer.update(batch)
-    return time.perf_counter() - t0
-
-
 def count_flops(fn) -> int:
     """FLOPs of the convolutions and matmuls ``fn()`` runs (forward and backward), with
     the formulas of torch's FlopCounterMode, whose module tracker cannot hash
@@ -232,7 +213,7 @@ def count_flops(fn) -> int:
 def update_gflop(trainer) -> float:
     """GFLOP of one full PPO update (every minibatch's forward and backward) on a fresh
     batch: with the update's seconds, the rate its arithmetic runs at."""
-    batch = _fresh_batch(trainer)
+    batch = fresh_batch(trainer)
     return count_flops(lambda: trainer.update(batch)) / 1e9
 
 
@@ -244,16 +225,6 @@ def matmul_gflop_per_s(bf16: bool, size: int = 1024, repeats: int = 5) -> float:
     a, b = (torch.randn(size, size, dtype=torch.bfloat16 if bf16 else torch.float32) for _ in range(2))
     a @ b  # warm-up: oneDNN picks and caches its kernel
     return 2 * size**3 / _median_time(lambda: a @ b, repeats) / 1e9
-
-
-def time_train_updates(trainer, updates: int) -> tuple[float, float]:
-    """(wall seconds, seconds in the update phase) of ``updates`` full updates; the
-    trainer's env and forward timers count from zero over the same window."""
-    trainer.timers.update(forward=0.0, env=0.0)
-    t_update, t0 = 0.0, time.perf_counter()
-    for _ in range(updates):
-        t_update += train_update(trainer)
-    return time.perf_counter() - t0, t_update
 
 
 def bench_train(cfg) -> dict:

@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
+from mosab.bench_updates import time_train_updates, train_update
 from mosab.errors import ConfigError
 from mosab.precision import use_bf16
 
@@ -50,7 +51,6 @@ def bench_sb3(cfg) -> dict:
     _require_sb3()
     import torch
 
-    from mosab.bench import time_train_updates, train_update
     from mosab.runinfo import set_threads
     from mosab.train.ppo import Trainer
 

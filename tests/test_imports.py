@@ -1,5 +1,6 @@
 """What `import mosab` gives (the gymnasium env id, nothing heavy) and the
-package's layering: components and reports never import the trainer."""
+package's layering: components and reports never import the trainer, and no
+module imports one that imports it back."""
 from __future__ import annotations
 
 import ast
@@ -102,3 +103,54 @@ def test_layering_holds_for_lazy_imports_too():
             bad += [f"{path.relative_to(REPO)} imports {m}" for m in sorted(_imports(path))
                     if any(m == f or m.startswith(f + ".") for f in forbidden)]
     assert not bad, bad
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """mosab module -> the mosab modules it imports anywhere (lazy imports in functions too)."""
+    paths = {".".join(p.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__"): p
+             for p in (REPO / "mosab").rglob("*.py")}
+
+    def owner(name: str) -> str:  # `from mosab.x import f` imports mosab.x; `from mosab import io`, mosab.io
+        while name and name not in paths:
+            name = name.rpartition(".")[0]
+        return name
+
+    return {m: {owner(n) for n in _imports(p)} - {"", m} for m, p in paths.items()}
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import cycle (its modules, the first repeated at the end), or None."""
+    done, path = set(), []
+
+    def visit(m: str) -> list[str] | None:
+        if m in path:
+            return path[path.index(m):] + [m]
+        if m in done:
+            return None
+        path.append(m)
+        found = next((c for c in map(visit, sorted(graph.get(m, ()))) if c), None)
+        path.pop()
+        done.add(m)
+        return found
+
+    return next((c for c in map(visit, sorted(graph)) if c), None)
+
+
+def test_the_cycle_check_finds_a_cycle_and_passes_a_tree():
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
+
+
+def test_no_import_cycle_among_mosab_modules_not_even_through_lazy_imports():
+    graph = _module_graph()
+    assert "mosab.agents.checkpoint_io" in graph["mosab.export"]  # imported inside a function: seen too
+    assert _cycle(graph) is None, " -> ".join(_cycle(graph))
+
+
+def test_every_mosab_module_imports():
+    out = _python("import importlib, pkgutil, mosab\n"
+                  "names = [m.name for m in pkgutil.walk_packages(mosab.__path__, 'mosab.')]\n"
+                  "for name in names:\n"
+                  "    importlib.import_module(name)\n"
+                  "print(len(names))")
+    assert int(out) == len(_module_graph()) - 1  # all but mosab itself
