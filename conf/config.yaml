@@ -205,14 +205,14 @@ report:                  # `mosab report <folders> [name=...]`, and after every 
   auto: true             # write the report when a multirun of `mosab train` ends (Hydra callback)
   name: null             # reports/<name>/; null: the sweep folder's name
   out: reports
-  runs: []               # set by `mosab report <folder> ...`
+  runs: []               # set by `mosab report <folder> ...`: run or sweep folders, or reports with records/
   reference: ours        # the arm every other arm is compared with on the same episodes
-  note: ""               # a line quoted under the title (e.g. the training budget)
+  note: ""               # a line quoted under the title (e.g. the training budget); "": the records' note, else the study's
   resamples: 10000       # bootstrap resamples over seeds (tables)
   paired_resamples: 2000 # two-level bootstrap of the paired comparisons
   seed: 0                # the bootstrap's seed: the report is a pure function of the run folders
   trajectories: 4        # episodes in the trajectory grid (from eval.figures of each arm)
-  records: false         # also copy what it reads of each run to <report>/runs/<arm>_s<seed>/ (~0.5 MB each, no checkpoints): `mosab report <report>/runs` rebuilds it
+  records: false         # also write all it reads of the runs to <report>/records/ (four files, whatever the number of runs): `mosab report <report>` rebuilds it
 
 export:                  # `mosab export checkpoint=<run dir, file or shipped name>`: a standalone policy file for a robot
   format: torch_export   # torch_export: an ExportedProgram (.pt2) that loads with plain torch, without mosab | checkpoint: a shipped agent (mosab/ship.py)

@@ -12,11 +12,16 @@ import pytest
 
 from conftest import run_mosab
 from mosab.eval.metrics import OUTCOMES
+from mosab.report import records
 from mosab.report.build import build
+from mosab.report.runs import METRIC_COLUMNS, load_run
 from mosab.report.stats import paired_difference, seed_ci
 from mosab.report.tables import OUTCOME_TITLES
 
 ARMS = ("ours", "map_only", "sgolam")
+RECORD_FILES = (records.RUNS, records.EPISODES, records.METRICS, records.FIGURES)
+REPORT_FILES = ("report.md", "summary.csv", "paired.csv", "outcomes.csv", "driving.csv", "findings.csv",
+                "learning_curves.png", "success_by_k.png", "trajectories.png")
 
 
 @pytest.fixture(scope="module")
@@ -87,19 +92,57 @@ def test_regenerating_from_the_files_alone_gives_the_same_report(sweep, tmp_path
 def test_a_report_with_records_rebuilds_from_them_alone_after_the_runs_are_gone(sweep, tmp_path):
     runs = tmp_path / "sweep"
     shutil.copytree(sweep / "sweep", runs)
-    res = run_mosab("report", str(runs), "name=kept", "records=true", cwd=tmp_path)
+    res = run_mosab("report", str(runs), "name=kept", "records=true", "note=a note", cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]
     out = tmp_path / "reports" / "kept"
-    records = sorted(p.name for p in (out / "runs").iterdir())
-    assert records == sorted(f"{arm}_s{seed}" for arm in ARMS for seed in (0, 1))
-    kept = [p for p in (out / "runs").rglob("*") if p.is_file()]
-    assert not [p for p in kept if p.suffix in (".pt", ".mp4")] and (out / "runs" / "ours_s0" / "metrics.csv").is_file()
-    first = (out / "report.md").read_text()
-    shutil.rmtree(runs)  # the run folders are gone: the report's own copy is enough
-    res = run_mosab("report", str(out / "runs"), "name=kept", "records=true", cwd=tmp_path)
+    assert sorted(p.name for p in (out / "records").iterdir()) == sorted(RECORD_FILES)
+    first = {f: (out / f).read_bytes() for f in REPORT_FILES}
+    assert b"> a note" in first["report.md"]
+    shutil.rmtree(runs)  # the run folders are gone: the records are enough, the note and the name with them
+    res = run_mosab("report", str(out), cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert (out / "report.md").read_text() == first
-    assert (out / "summary.csv").read_text() == (sweep / "reports" / "tiny" / "summary.csv").read_text()
+    assert {f: (out / f).read_bytes() for f in REPORT_FILES} == first
+    # the same tables and figures as the report the sweep wrote from its run folders
+    built = sweep / "reports" / "tiny"
+    assert all((out / f).read_bytes() == (built / f).read_bytes() for f in REPORT_FILES if f != "report.md")
+    tables = lambda md: [line for line in md.splitlines() if line.startswith("|")]  # noqa: E731
+    assert tables((out / "report.md").read_text()) == tables((built / "report.md").read_text())
+
+
+def test_records_are_four_files_whatever_the_number_of_runs_and_read_back_exactly(sweep, tmp_path):
+    folders = sorted(p for p in (sweep / "sweep").iterdir() if (p / "run.json").is_file())
+    assert len(folders) == 6
+    for n in (1, 6):
+        runs = [load_run(f) for f in folders[:n]]
+        dest = records.write(tmp_path / str(n), runs, [], "")
+        assert sorted(p.name for p in dest.iterdir()) == sorted(RECORD_FILES)
+        again, failed, _ = records.read(dest)
+        assert failed == [] and len(again) == n
+        for a, b in zip(runs, again):
+            assert (a.arm, a.seed, a.path.name, a.config, a.info, a.train) == (b.arm, b.seed, b.path.name, b.config,
+                                                                            b.info, b.train)
+            assert (a.eval_summaries, a.eval_configs, a.figures) == (b.eval_summaries, b.eval_configs, b.figures)
+            if a.metrics is None:  # a baseline: nothing trained
+                assert b.metrics is None
+            else:
+                pd.testing.assert_frame_equal(a.metrics, b.metrics, check_exact=True)
+            assert set(a.evals) == set(b.evals) == {"seen", "unseen"}
+            for block in a.evals:
+                pd.testing.assert_frame_equal(a.evals[block], b.evals[block], check_exact=True)
+    learned = [r for r in runs if r.metrics is not None]  # a run keeps what a report reads
+    assert len(learned) == 4 and all(set(r.metrics.columns) <= set(METRIC_COLUMNS) for r in learned)
+    assert all(set(r.figures) == {"seen", "unseen"} and len(r.figures["unseen"]) == 2 for r in runs)
+    first = {p.name: p.read_bytes() for p in (tmp_path / "6").iterdir()}
+    records.write(tmp_path / "6", records.read(tmp_path / "6")[0], [], "")
+    assert {p.name: p.read_bytes() for p in (tmp_path / "6").iterdir()} == first  # the same runs, the same bytes
+
+
+def test_records_missing_a_file_are_a_clear_error(sweep, tmp_path):
+    folder = sorted(p for p in (sweep / "sweep").iterdir() if (p / "run.json").is_file())[0]
+    dest = records.write(tmp_path / "records", [load_run(folder)], [], "")
+    (dest / records.METRICS).unlink()
+    res = run_mosab("report", str(tmp_path), cwd=tmp_path)
+    assert res.returncode == 2 and "holds incomplete records" in res.stderr and "Traceback" not in res.stderr
 
 
 def test_reports_combine_folders(sweep, tmp_path):
@@ -265,10 +308,8 @@ def test_the_protocol_names_the_checkpoint_the_evaluations_took(tmp_path):
     from mosab.report.runs import RunRecord
 
     def run(config, agent, saved=None):
-        r = RunRecord(tmp_path, "ours", 0, config, {}, None, None, eval_summaries={"unseen": {"agent": agent}})
-        if saved is not None:
-            (tmp_path / "eval" / "unseen" / ".hydra").mkdir(parents=True, exist_ok=True)
-            (tmp_path / "eval" / "unseen" / ".hydra" / "config.yaml").write_text(saved)
+        r = RunRecord(tmp_path, "ours", 0, config, {}, None, None, eval_summaries={"unseen": {"agent": agent}},
+                      eval_configs={"unseen": saved or {}})
         return _which_checkpoint(r, ["unseen"])
 
     best, last = "the best checkpoint of the periodic evaluation", "the run's last checkpoint"
@@ -276,8 +317,21 @@ def test_the_protocol_names_the_checkpoint_the_evaluations_took(tmp_path):
     assert run({}, "checkpoint:/r/checkpoints/step_0001998848.pt") == "checkpoint `step_0001998848.pt`"
     assert run({"eval": {"pick": "latest"}}, "checkpoint:/r") == last
     assert run({"eval": {}}, "checkpoint:/r") == best  # a run from before eval.pick
-    assert run({"eval": {}}, "checkpoint:/r", saved="eval:\n  pick: latest\n") == last  # the evaluation's own config
+    assert run({"eval": {}}, "checkpoint:/r", saved={"eval": {"pick": "latest"}}) == last  # the evaluation's own
     assert run({"shipped": True}, "checkpoint:ours").startswith("the shipped agents")
+
+
+def test_a_run_keeps_the_step_limit_and_pick_of_the_config_its_evaluations_saved(tmp_path):
+    _run_folder(tmp_path / "runs" / "a", "ours", 0, None)
+    for block in ("seen", "unseen"):
+        (tmp_path / "runs" / "a" / "eval" / block / ".hydra").mkdir()
+        (tmp_path / "runs" / "a" / "eval" / block / ".hydra" / "config.yaml").write_text(
+            "task:\n  max_steps: 3500\n  k_max: 6\neval:\n  pick: latest\n  seed: 3\nworld: {}\n")
+    assert load_run(tmp_path / "runs" / "a").eval_configs == \
+        {b: {"task": {"max_steps": 3500}, "eval": {"pick": "latest"}} for b in ("seen", "unseen")}
+    md = build([tmp_path / "runs"], tmp_path / "out", name="t", resamples=100, paired_resamples=50).read_text()
+    assert "at most 3500 steps; learned agents act on their own predictions with deterministic actions " \
+           "(the run's last checkpoint)" in md
 
 
 def test_the_protocol_names_each_blocks_scenes_where_they_differ_from_trainings(tmp_path):

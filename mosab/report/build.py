@@ -3,29 +3,29 @@ report from its run folders alone (CSV/JSON/YAML; nothing is re-run).
 
 Writes ``<out>/<name>/report.md`` (GitHub-renderable, relative image links),
 ``summary.csv`` (every number of the tables), ``paired.csv``, ``outcomes.csv``
-(why episodes fail), ``findings.csv`` (the paper's claims tested) and the PNGs.
+(why episodes fail), ``findings.csv`` (the paper's claims tested) and the PNGs;
+with ``records=true`` also ``records/``, all it read in four files
+(:mod:`mosab.report.records`), from which ``mosab report <out>/<name>`` rebuilds it.
 Several folders combine into one report (baselines evaluated once, learned arms
 later); an (arm, seed) present twice keeps its newest run.  Failed sweep jobs
 (``failed.json``) are listed with their errors under "Failed runs", not tabled.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
 
 from mosab import io
 from mosab.errors import ConfigError
-from mosab.report import plots
+from mosab.report import plots, records as compact
 from mosab.report.findings import findings_table, markdown_findings
-from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs, load_run
+from mosab.report.runs import FailedRun, RunRecord, by_arm, find_failed, find_runs
 from mosab.report.tables import (PRESSED_COLLISIONS, STILL_V, TABLE_METRICS, TURNING_W, driving_table,
                                  markdown_driving, markdown_outcomes, markdown_paired, markdown_table, outcome_table,
                                  paired_rows, summary_table)
-from mosab.run_folder import EVAL_DIR, block_config, copy_record, k_span, training_s
-
-#: ``<report>/runs/<arm>_s<seed>/``: the report's copy of its runs (``report.records``)
-RECORDS_DIR = "runs"
+from mosab.run_folder import k_span, training_s
 
 #: display names and the paper's row order; other arms follow, sorted
 LABELS = {"random": "Random", "map_only": "Map-only", "goal_prediction": "Goal prediction", "sgolam": "SGoLAM",
@@ -38,18 +38,23 @@ RUN_KEYS = ("seed", "arm", "command", "what", "checkpoint", "report")  # report:
 def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours", note: str = "",
           resamples: int = 10_000, paired_resamples: int = 2_000, seed: int = 0,
           trajectories: int = 4, records: bool = False) -> Path:
-    roots = [Path(r) for r in roots]
-    arms = by_arm(find_runs(roots))
+    """The report of the runs under ``roots`` (run folders, or a report's compact records)."""
     out_dir = Path(out_dir)
-    if records:  # the report's own copy of its runs: it can be rebuilt from out_dir/runs alone
-        arms = {a: [_record(r, out_dir / RECORDS_DIR) for r in runs] for a, runs in arms.items()}
-    labels = arm_labels(arms)
-    arms = {a: arms[a] for a in labels}
-    failed = [f for f in find_failed(roots) if f.command in ("train", None)]  # listed, never tabled
+    runs, failed, kept_note = load(roots)
+    arms = _arms(runs)
+    reference = reference if reference in arms else next(iter(arms))
+    # the note given, else the one the records kept, else the study's own
+    note = note or kept_note or str((arms[reference][0].config.get("report") or {}).get("note") or "")
     blocks = sorted({b for runs in arms.values() for r in runs for b in r.evals}, key=_block_order)
-    if reference not in arms:
-        reference = next(iter(arms))
-    note = note or str((arms[reference][0].config.get("report") or {}).get("note") or "")  # the study's own note
+    grid = plots.grid_block(blocks) if blocks else ""  # the trajectory grid: these arms' first seeds, this block
+    shown = [a for a in (reference, "sgolam") if a in arms] or list(arms)[:2]
+    has_records = records or any(compact.folder(r) for r in roots)
+    if records:  # built from what the records hold, so that a rebuild from them is the same report
+        kept = [replace(r, figures={b: f for b, f in r.figures.items() if b == grid and a in shown and r is rs[0]})
+                for a, rs in arms.items() for r in rs]  # of the figures, those the grid draws
+        runs, failed, _ = compact.read(compact.write(out_dir / compact.DIR, kept, failed, note))
+        arms = _arms(runs)
+    labels = arm_labels(arms)
     summary = summary_table(arms, blocks, resamples, seed)
     paired = paired_rows(arms, reference, blocks, paired_resamples, seed)
     outcomes = outcome_table(arms, blocks)
@@ -63,21 +68,27 @@ def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours
     images = {
         "curves": plots.learning_curves(arms, labels, out_dir / "learning_curves.png"),
         "by_k": plots.success_by_k(summary, labels, blocks, out_dir / "success_by_k.png") if blocks else None,
-        "trajectories": plots.trajectory_grid(
-            arms, labels, [a for a in (reference, "sgolam") if a in arms] or list(arms)[:2],
-            "unseen" if "unseen" in blocks else (blocks[-1] if blocks else ""), out_dir / "trajectories.png",
-            trajectories) if blocks else None,
+        "trajectories": plots.trajectory_grid(arms, labels, shown, grid, out_dir / "trajectories.png",
+                                              trajectories) if blocks else None,
     }
     text = render(name, arms, labels, blocks, summary, paired, reference, images, out_dir, note, outcomes,
-                  failed, driving, findings)
+                  failed, driving, findings, has_records)
     return io.write_text(out_dir / "report.md", text)
 
 
-def _record(run: RunRecord, records_dir: Path) -> RunRecord:
-    """``run`` read back from its copy in ``records_dir`` (a run already there is kept as is)."""
-    if records_dir.resolve() in run.path.resolve().parents:
-        return run
-    return load_run(copy_record(run.path, records_dir / f"{run.arm}_s{run.seed}"))
+def load(roots: list[Path]) -> tuple[list[RunRecord], list[FailedRun], str]:
+    """The runs and failed training jobs under ``roots``, and the note of the first compact records among them."""
+    held = [compact.read(f) for f in map(compact.folder, roots) if f is not None]
+    folders = [Path(r) for r in roots if compact.folder(r) is None]
+    runs = [r for rs, _, _ in held for r in rs] + (find_runs(folders) if folders else [])
+    failed = [f for _, fs, _ in held for f in fs] + [f for f in find_failed(folders) if f.command in ("train", None)]
+    return runs, failed, next((note for _, _, note in held if note), "")
+
+
+def _arms(runs: list[RunRecord]) -> dict[str, list[RunRecord]]:
+    """arm -> its runs, in the paper's row order."""
+    arms = by_arm(sorted(runs, key=lambda r: (r.arm, r.seed, str(r.path))))
+    return {a: arms[a] for a in arm_labels(arms)}
 
 
 def _block_order(block: str):
@@ -94,7 +105,8 @@ def arm_labels(arms: dict) -> dict[str, str]:
 
 def render(name, arms, labels, blocks, summary, paired, reference, images, out_dir: Path, note: str,
            outcomes: pd.DataFrame | None = None, failed: list[FailedRun] = (),
-           driving: pd.DataFrame | None = None, findings: pd.DataFrame | None = None) -> str:
+           driving: pd.DataFrame | None = None, findings: pd.DataFrame | None = None,
+           has_records: bool = False) -> str:
     runs = [r for rs in arms.values() for r in rs]
     lines = [f"# mosab report: {name}", ""]
     if note:
@@ -145,8 +157,10 @@ def render(name, arms, labels, blocks, summary, paired, reference, images, out_d
               "ci_high, seeds, episodes); `paired.csv` the paired comparisons; `outcomes.csv` why episodes fail "
               "(arm, block, outcome, mean, seeds); `driving.csv` how the robots drive (arm, block, metric, mean, "
               "seeds); `findings.csv` the paper's claims tested (block, claim, a, b, d, low, high, verdict, "
-              "episodes, k_groups). Regenerate with "
-              f"`mosab report <run folders> name={name}`.", ""]
+              "episodes, k_groups). " + (
+                  "`records/` holds all that it read of its runs, in four files: `mosab report <this folder>` "
+                  "rebuilds it from them." if has_records else
+                  f"Regenerate with `mosab report <run folders> name={name}`."), ""]
     return "\n".join(lines)
 
 
@@ -218,7 +232,7 @@ def _block_task(run, block: str, k_range: str, max_steps) -> tuple[str, object]:
     """(k range, step limit) of one evaluation block: k from its episodes, the limit from
     the config the evaluation saved beside them (else the run's)."""
     k = k_span(run.evals[block]["k"].unique()) or k_range
-    return k, (block_config(run.path / EVAL_DIR / block).get("task") or {}).get("max_steps", max_steps)
+    return k, ((run.eval_configs.get(block) or {}).get("task") or {}).get("max_steps", max_steps)
 
 
 def _which_checkpoint(run, blocks) -> str:
@@ -235,7 +249,7 @@ def _which_checkpoint(run, blocks) -> str:
         return "the best checkpoint of the periodic evaluation"
     if name.endswith(".pt"):
         return "the run's last checkpoint" if name == "latest.pt" else f"checkpoint `{name}`"
-    config = (block_config(run.path / EVAL_DIR / block) if block else {}) or run.config
+    config = (run.eval_configs.get(block) if block else None) or run.config
     pick = (config.get("eval") or {}).get("pick", "best")
     return "the run's last checkpoint" if pick == "latest" else "the best checkpoint of the periodic evaluation"
 
@@ -331,7 +345,10 @@ def run(cfg, run_dir: Path) -> dict:
     """The `mosab report` job: ``report.runs`` are the folders (the CLI's bare arguments)."""
     roots = list(cfg.report.get("runs") or [])
     if not roots:
-        raise ConfigError("usage: mosab report <run folder or sweep folder> [...] [name=<report name>]")
-    path = from_config(cfg.report, roots, Path(str(roots[0])).resolve().name)
+        raise ConfigError("usage: mosab report <run folder, sweep folder or report with records/> [...] "
+                          "[name=<report name>]")
+    first = Path(str(roots[0])).resolve()
+    held = compact.folder(first)  # a report's records: that report's name
+    path = from_config(cfg.report, roots, (held.parent if held is not None else first).name)
     print(f"report -> {path}")
     return {"report": str(path)}

@@ -13,14 +13,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from mosab import io  # noqa: E402
-from mosab.report.runs import RunRecord  # noqa: E402
-from mosab.run_folder import EVAL_DIR  # noqa: E402
-
-#: metrics.csv column -> panel title
-CURVES = {"success": "success (all training episodes)", "success_pred": "success (prediction episodes)",
-          "eval_success": "periodic eval success (prediction only)", "return_mean": "return per env and update",
-          "pred_acc": "prediction top-1 accuracy", "pred_acc_seen": "prediction top-1, target already mapped",
-          "curriculum_p": "curriculum P(prediction episode)"}
+from mosab.report.runs import CURVES, RunRecord  # noqa: E402
 
 
 def _plain(labels: dict[str, str], arm: str) -> str:
@@ -134,6 +127,11 @@ def success_by_k(summary: pd.DataFrame, labels: dict[str, str], blocks: list[str
     return _save(fig, path)
 
 
+def grid_block(blocks: list[str]) -> str:
+    """The block the trajectory grid shows: unseen apartments where evaluated."""
+    return "unseen" if "unseen" in blocks else blocks[-1]
+
+
 def trajectory_grid(arms: dict[str, list[RunRecord]], labels: dict[str, str], chosen: list[str], block: str,
                     path: Path, max_episodes: int = 4) -> Path | None:
     """The same ``block`` episodes (rows) for each arm of ``chosen`` (columns),
@@ -141,11 +139,8 @@ def trajectory_grid(arms: dict[str, list[RunRecord]], labels: dict[str, str], ch
     cols = []
     for arm in chosen:
         runs = arms.get(arm, [])
-        if runs:
-            folder = runs[0].path / EVAL_DIR / block / "figures"
-            figs = {int(p.stem.split("-")[1]): p for p in folder.glob("episode-*.png")}
-            if figs:
-                cols.append((arm, runs[0], figs))
+        if runs and runs[0].figures.get(block):
+            cols.append((arm, runs[0], runs[0].figures[block]))
     if not cols:
         return None
     common = sorted(set.intersection(*(set(f) for _, _, f in cols)))[:max_episodes]
@@ -153,7 +148,7 @@ def trajectory_grid(arms: dict[str, list[RunRecord]], labels: dict[str, str], ch
         return None
     images = {}
     for ep in common:
-        same = _crop_same([cv2.imread(str(figs[ep]), cv2.IMREAD_COLOR) for _, _, figs in cols])
+        same = _crop_same([cv2.imdecode(np.frombuffer(figs[ep], np.uint8), cv2.IMREAD_COLOR) for _, _, figs in cols])
         images.update({(j, ep): img for j, img in enumerate(same)})
     aspect = [max(images[j, ep].shape[0] / images[j, ep].shape[1] for j in range(len(cols))) for ep in common]
     width = 5.0

@@ -5,6 +5,10 @@ A run folder is any folder holding ``run.json`` and ``.hydra/config.yaml`` (a
 single run, a multirun job, a resumed run).  Training runs add
 ``metrics.csv``; every study arm adds ``eval/<block>/episodes.csv``; a sweep
 job that failed holds ``failed.json`` instead of complete results.
+
+A :class:`RunRecord` holds only what a report reads (the constants below), so
+that a report's compact records (:mod:`mosab.report.records`) can keep all of
+it whatever a run folder holds besides.
 """
 from __future__ import annotations
 
@@ -16,7 +20,19 @@ import pandas as pd
 import yaml
 
 from mosab.errors import ConfigError
-from mosab.run_folder import EVAL_DIR, FAILED_FILE
+from mosab.run_folder import EVAL_DIR, FAILED_FILE, block_config
+
+#: metrics.csv column -> its panel in the learning curves
+CURVES = {"success": "success (all training episodes)", "success_pred": "success (prediction episodes)",
+          "eval_success": "periodic eval success (prediction only)", "return_mean": "return per env and update",
+          "pred_acc": "prediction top-1 accuracy", "pred_acc_seen": "prediction top-1, target already mapped",
+          "curriculum_p": "curriculum P(prediction episode)"}
+#: what a report reads of metrics.csv: the curves against env steps, and the training time
+METRIC_COLUMNS = ("env_steps", "time_collect_s", "time_update_s", *CURVES)
+#: ... of each eval/<block>/summary.json (the protocol and the evaluation's minutes)
+SUMMARY_KEYS = ("agent", "source", "split", "stochastic", "wall_s")
+#: ... of the config an evaluation saved beside its episodes: node -> keys (its step limit and checkpoint pick)
+EVAL_CONFIG_KEYS = {"task": ("max_steps",), "eval": ("pick",)}
 
 
 @dataclass
@@ -27,9 +43,11 @@ class RunRecord:
     config: dict  # the run's composed config (.hydra/config.yaml, interpolations unresolved)
     info: dict  # run.json
     train: dict | None  # train_summary.json
-    metrics: pd.DataFrame | None  # metrics.csv (one row per PPO update)
+    metrics: pd.DataFrame | None  # metrics.csv (one row per PPO update; METRIC_COLUMNS)
     evals: dict[str, pd.DataFrame] = field(default_factory=dict)  # block -> episodes.csv
-    eval_summaries: dict[str, dict] = field(default_factory=dict)  # block -> summary.json
+    eval_summaries: dict[str, dict] = field(default_factory=dict)  # block -> summary.json (SUMMARY_KEYS)
+    eval_configs: dict[str, dict] = field(default_factory=dict)  # block -> its saved config (EVAL_CONFIG_KEYS; {}: none)
+    figures: dict[str, dict[int, bytes]] = field(default_factory=dict)  # block -> episode -> its final-map PNG
 
     @property
     def pretrain_env_steps(self) -> int | None:
@@ -94,17 +112,24 @@ def load_run(path: Path) -> RunRecord | None:
     if info.get("command") not in ("train", None):
         return None  # `mosab eval/bench/show` folders are not study arms
     config = yaml.safe_load(cfg_file.read_text()) or {}
-    evals, summaries = {}, {}
+    evals, summaries, configs, figures = {}, {}, {}, {}
     for csv in sorted((path / EVAL_DIR).glob("*/episodes.csv")):
-        evals[csv.parent.name] = pd.read_csv(csv)
-        summary = csv.parent / "summary.json"
-        summaries[csv.parent.name] = json.loads(summary.read_text()) if summary.is_file() else {}
-    metrics = path / "metrics.csv"
+        block = csv.parent
+        evals[block.name] = pd.read_csv(csv)
+        summary = json.loads((block / "summary.json").read_text()) if (block / "summary.json").is_file() else {}
+        summaries[block.name] = {k: summary[k] for k in SUMMARY_KEYS if k in summary}
+        saved = block_config(block)
+        configs[block.name] = {node: {k: v for k, v in (saved[node] or {}).items() if k in keys}
+                               for node, keys in EVAL_CONFIG_KEYS.items() if node in saved}
+        pngs = {int(p.stem.split("-")[1]): p.read_bytes() for p in sorted((block / "figures").glob("episode-*.png"))}
+        if pngs:
+            figures[block.name] = pngs
+    metrics = pd.read_csv(path / "metrics.csv") if (path / "metrics.csv").is_file() else None
     train = path / "train_summary.json"
     return RunRecord(path=path, arm=str(config.get("arm", info.get("arm", "?"))), seed=int(config.get("seed", 0)),
                      config=config, info=info, train=json.loads(train.read_text()) if train.is_file() else None,
-                     metrics=pd.read_csv(metrics) if metrics.is_file() else None, evals=evals,
-                     eval_summaries=summaries)
+                     metrics=None if metrics is None else metrics[[c for c in metrics if c in METRIC_COLUMNS]],
+                     evals=evals, eval_summaries=summaries, eval_configs=configs, figures=figures)
 
 
 def by_arm(records: list[RunRecord]) -> dict[str, list[RunRecord]]:
