@@ -1,5 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/small06_s1
-- preset=quickstart
-- scenes.split=test
-- train.threads=1

@@ -1,6 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/def2m_s0
-- preset=quickstart
-- scenes.split=test
-- train.threads=1
-- eval.ground_truth_direction=true

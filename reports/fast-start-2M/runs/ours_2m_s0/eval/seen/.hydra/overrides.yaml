@@ -1,5 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/def2m_s0
-- preset=quickstart
-- scenes.split=train
-- train.threads=1

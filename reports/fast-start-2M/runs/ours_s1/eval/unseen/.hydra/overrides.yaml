@@ -1,5 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/def2m_s1/snap/step_0000614400.pt
-- preset=quickstart
-- scenes.split=test
-- train.threads=1

@@ -1,5 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/fp2m_s1
-- preset=quickstart
-- scenes.split=train
-- train.threads=1

@@ -1,5 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/hh06_s1
-- preset=quickstart
-- scenes.split=test
-- train.threads=1

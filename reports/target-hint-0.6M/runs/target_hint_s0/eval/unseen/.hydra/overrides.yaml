@@ -1,6 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/th06_s0
-- preset=quickstart
-- train.threads=1
-- train.progress=false
-- scenes.split=test

@@ -1,5 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/smallep2_2m_s0
-- preset=quickstart
-- scenes.split=test
-- train.threads=1
