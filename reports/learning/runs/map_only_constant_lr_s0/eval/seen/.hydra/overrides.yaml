@@ -1,5 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/mo2m_s0
-- preset=quickstart
-- train.threads=1
-- scenes.split=train

@@ -1,5 +1,0 @@
-- command=eval
-- agent=oracle
-- preset=quickstart
-- scenes.split=train
-- train.threads=1

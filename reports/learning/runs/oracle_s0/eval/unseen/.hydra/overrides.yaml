@@ -1,5 +1,0 @@
-- command=eval
-- agent=oracle
-- preset=quickstart
-- scenes.split=test
-- train.threads=1

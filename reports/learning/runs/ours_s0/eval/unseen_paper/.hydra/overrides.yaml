@@ -1,9 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/symclone_s0
-- preset=quickstart
-- train.threads=1
-- scenes.split=test
-- task.k_max=6
-- task.max_steps=3500
-- eval.num_scenes=20
-- eval.episodes_per_scene=6

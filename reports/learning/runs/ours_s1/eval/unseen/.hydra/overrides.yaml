@@ -1,5 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/symclone_s1
-- preset=quickstart
-- train.threads=1
-- scenes.split=test

@@ -1,9 +1,0 @@
-- command=eval
-- agent=sgolam
-- preset=quickstart
-- scenes.split=test
-- train.threads=1
-- task.k_max=6
-- task.max_steps=3500
-- eval.num_scenes=20
-- eval.episodes_per_scene=6

@@ -1,5 +1,0 @@
-- command=eval
-- checkpoint=/work/runs/th2m_s1
-- preset=quickstart
-- train.threads=1
-- scenes.split=test
