@@ -1,4 +1,5 @@
-"""Probe (issue 13): torch.compile of the CPU preset's two NatureCNN encoders, forward +
+"""Probe (the training-speed work of 2026-12-19): torch.compile of the two NatureCNN encoders
+of `preset=cpu_nature` (the CPU preset until 2026-12-20), forward +
 backward on a 512-sample minibatch (64 and 48 px, bf16 autocast, channels_last), eager
 vs compiled, A B A B in one process. Prints JSON.
 

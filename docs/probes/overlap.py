@@ -1,5 +1,6 @@
-"""Probe for issue 13: does double-buffered collection (the env steps one half of
-the envs in a thread while the policy acts on the other half) pay on this CPU?
+"""Probe (the training-speed work of 2026-12-19): does double-buffered collection (the
+env steps one half of the envs in a thread while the policy acts on the other half) pay
+on this CPU?
 Times one rollout (64 envs x 64 steps, CPU preset) serially vs. as two 32-env halves
 overlapped, A B A B in one process, with `threads` torch threads. Prints JSON.
 
