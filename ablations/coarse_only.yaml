@@ -1,5 +1,5 @@
 # @package _global_
-# Only the coarse egocentric map.
+# Only the coarse egocentric map (no fine crop): what the fine crop's detail adds.
 arm: coarse_only
 model:
   encoder:

@@ -1,5 +1,6 @@
 # @package _global_
-# Map-only baseline: no prediction head, no direction input, no curriculum.
+# Map-only baseline (the paper's): no prediction head, no direction input, no curriculum; plain
+# end-to-end RL on the map, what the prediction head is measured against.
 defaults:
   - override /head: none
   - override /curriculum: gt_only

@@ -1,5 +1,6 @@
 # @package _global_
-# SGoLAM baseline (frontier exploration + planner): evaluated, not trained.
+# SGoLAM baseline (frontier exploration + planner, no learning): evaluated, not trained; the
+# strong non-learned reference.
 defaults:
   - override /agent: sgolam
 arm: sgolam

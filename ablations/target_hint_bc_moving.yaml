@@ -1,13 +1,12 @@
 # @package _global_
-# +ablation=target_hint_bc starting from the committed clone of SGoLAM's *moving* commands: the actor's
-# loss left out the commands slower than 0.1 of full speed (its opening scan, its turns in place),
-# which a clone repeats for ever (reports/target-hint-bc-moving-0.6M). The file was made with
-#   mosab bench predictor preset=cpu world.num_envs=16 train.threads=1 +ablation=target_hint \
-#     bench.predictor.actor_weight=1.0 bench.predictor.action_noise=0.3 bench.predictor.actor_min_linear=0.1 \
-#     bench.predictor.save=pretrained/bc_target_hint_moving.pt
-# It saw 144k SGoLAM env steps: train 144k fewer (train.total_steps=471040 against 614400) for a fair match.
+# +ablation=target_hint with the actor, encoder and head starting from a behaviour clone of SGoLAM
+# that left out its commands slower than 0.1 of full speed (its opening scan and turns in place, which
+# a clone repeats for ever); for 10 updates only the critic and the head learn, so the clone meets a
+# trained critic. The clone saw 144k SGoLAM env steps, which count toward the run's budget.
 defaults:
-  - target_hint_bc
+  - target_hint
 arm: target_hint_bc_moving
 model:
   init: pretrained/bc_target_hint_moving.pt
+train:
+  actor_warmup_updates: 10

@@ -59,15 +59,12 @@ task:                    # episodes, found rule, rewards, episode ends (paper va
   found_metric: euclidean         # or geodesic
   reward_found: 10.0
   reward_time: -0.0025
-  reward_distance_weight: 1.0
-  reward_distance: signed         # the paper; new_best: only getting closer than ever on this leg is rewarded (+ablation=new_best_progress)
+  reward_distance_weight: 1.0     # times the decrease of the geodesic distance to the closest target
   reward_collision: -0.1          # the paper; its code used -0.15
-  reward_explore: 0.0             # per m² of map the scan explores (0: the paper; +ablation=explore_bonus)
   max_collisions: 600
   max_steps: 3500
   history: 16
-  direction_label: waypoint       # GT direction input: waypoint bin | goal (the closest target's bearing)
-  gt_kappa: null                  # null: the GT direction input is one-hot; a number: softmax(kappa cos) around its angle
+  direction_label: waypoint       # GT direction input (one-hot): waypoint bin | goal (the closest target's bearing)
 
 obs:                     # egocentric crops of the semantic map (paper sizes)
   coarse_px: 224
@@ -81,33 +78,7 @@ model:
   fusion: late           # late (state MLP + narrow LayerNorm'd map projection) | early (the paper's SB3 MLP)
   hidden: 64             # actor and critic MLP width
   map_proj: 32           # width of the map projection in late fusion
-  critic_map_grad: true  # false: the critic reads the map features detached (the value loss leaves the encoder alone)
-  # true: the critic also reads the task's ground truth (the label's bin, the geodesic distance to the
-  # closest remaining target, whether it is mapped, the targets left, the episode kind;
-  # SearchTask.privileged), an asymmetric critic; the actor and the head never see it (+ablation=privileged_critic)
-  critic_privileged: false
   init: null             # a file of `mosab bench predictor bench.predictor.save=<file>`: pre-trained encoder + head
-  # true: in prediction episodes, once a wanted target is on the map, the direction input is
-  # its bearing (the closest such target; mosab/task/core.py::mapped_bearing), the head's
-  # prediction before that (+ablation=mapped_direction). The head still learns the label.
-  mapped_direction: false
-  # > 0: in prediction episodes the direction input is the predictions filtered in the world frame
-  # (an exponential filter with this time constant in seconds, turned into the current heading:
-  # mosab/task/core.py::predicted_direction), not the last prediction alone (+ablation=direction_filter)
-  direction_filter_s: 0.0
-  # the frame of the prediction history in the state vector (the head and the policy read it):
-  # made: each prediction as it was made, in the heading of its step (the paper); heading: all
-  # turned into the current heading, so a guess that holds still in the world reads the same at
-  # every entry (+ablation=history_heading; mosab/task/state.py::StateHistory.preds_in)
-  history_frame: made
-  # true: the state vector ends in a frontier slot, per direction bin exp(-d / 3 m) of the closest
-  # unexplored coarse-crop pixel beside free space (mosab/mapping/frontier.py), which the policy
-  # reads; the head does not. What a frontier explorer plans towards, made explicit (+ablation=frontier_hint)
-  frontier_hint: false
-  # the frontier slot's distance: line, straight (the pixel's own bin); path, along the crop's free
-  # space, binned by the way the path leaves the robot, so a frontier behind a wall lights the
-  # doorway's bin (+ablation=frontier_path)
-  frontier_metric: line
   # true: the state vector ends in a target slot, per direction bin exp(-d / 3 m) of the shortest
   # path over the coarse crop's free space to a still-wanted target the map shows
   # (mosab/mapping/frontier.py::target_path_closeness); what SGoLAM plans along once it has seen
@@ -116,8 +87,8 @@ model:
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000
-  # Overrides of `task` for the training episodes alone, e.g. {k_max: 6, max_steps: 3500}
-  # (+ablation=paper_length). Every evaluation (periodic, `mosab eval`, a study's blocks)
+  # Overrides of `task` for the training episodes alone, e.g. {k_max: 6, max_steps: 3500}.
+  # Every evaluation (periodic, `mosab eval`, a study's blocks)
   # keeps `task` (and `eval.task`), so arms that train on different episodes are still
   # judged on the same ones. Not the model's shape: num_categories and history stay in `task`.
   task: {}
@@ -138,14 +109,12 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   gae_lambda: 0.95
   reward_scale: 1.0
   # the head also learns from a copy of each minibatch in another of the view's symmetries (mosab/agents/mirror.py):
-  # none | mirror (left-right; +ablation=head_mirror) | rot90 (1-3 quarter turns) | mirror_rot90 (one of the square's 7)
+  # none | mirror (left-right) | rot90 (1-3 quarter turns) | mirror_rot90 (one of the square's 7; +ablation=head_symmetries)
   head_augment: none
   # updates at the start in which only the critic and the head learn (the PPO losses leave the shared
   # encoder alone): the actor stays as model.init left it while the value function catches up (a
   # cloned actor meets a random critic; Ramrakhya et al. 2023, PIRLNav). 0: off
   actor_warmup_updates: 0
-  head_replay: 0         # samples kept from earlier rollouts; each minibatch step also trains the head on as many of them (0: off; +ablation=head_replay)
-  head_labels: rollout   # rollout: the head learns from the episodes in flight too | finished: only from ended ones, via the replay (+ablation=head_finished)
   bf16: auto             # bf16 autocast for the encoders: auto = where the hardware computes bf16 (CPU AMX or AVX512-BF16, CUDA), float32 elsewhere (mosab/precision.py)
   channels_last: true
   fused_adam: true
@@ -174,21 +143,17 @@ bench:
     budget: default      # tiny | default (<= 15 min on 2 cores) | large (3x the train data, the same test data)
     epochs: null         # supervised epochs (null: the budget's)
     lr: 5.0e-4           # Adam, for variants A and B
-    save: null           # a file: variant A's encoder + head, for `model.init=<file>` (+ablation=pretrained)
+    save: null           # a file: variant A's encoder + head, for `model.init=<file>`
     # > 0: variant A's actor also learns the behaviour's actions (behaviour cloning: squared error of its
-    # mean action, this weight against the head's cross-entropy), and save= keeps it (+ablation=bc_init)
+    # mean action, this weight against the head's cross-entropy), and save= keeps it (+ablation=target_hint_bc_moving)
     actor_weight: 0.0
     # the clone learns only from commands at least this fast (a fraction of full speed): 0.1 leaves out
-    # SGoLAM's opening scan and turns in place, which a clone repeats for ever (docs/learning.md, session 24)
+    # SGoLAM's opening scan and turns in place, which a clone repeats for ever (docs/experiments.md)
     actor_min_linear: 0.0
     # a run (or checkpoint file): its agent drives further training rollouts and the behaviour labels them with
     # what it would command there (DAgger); the labels and the test data are as without
     relabel: null
     relabel_steps: null  # env steps per env of those rollouts (null: the budget's train steps); they count as pre-training
-    # with relabel and actor_min_linear: the clone also learns the relabelled turns in place (the driver's walls
-    # are where it needs them), and the labeller skips its opening scan, a turn on the clock and not on the state;
-    # PPO from such a clone stands still (-36.7 pp unseen at 0.6M, reports/clone-variants-0.6M)
-    relabel_turns: false
     # none | mirror | rot90 | mirror_rot90: A (and B) also learn from samples mirrored left-right and / or turned by
     # quarter turns (mosab/agents/mirror.py); A_scratch_symmetric scores A's answers averaged over those symmetries
     augment: none

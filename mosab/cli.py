@@ -233,7 +233,7 @@ def resume(args: list[str]) -> int:
     arguments (:data:`RESUME_KEYS`) are written into the recorded config first."""
     from omegaconf import OmegaConf
 
-    from mosab import io, runinfo
+    from mosab import io, removed, runinfo
     from mosab.errors import MosabError, Stopped
     from mosab.run_folder import FAILED_FILE
 
@@ -250,6 +250,10 @@ def resume(args: list[str]) -> int:
     cfg = OmegaConf.load(cfg_file)
     if cfg.get("command") != "train":
         return _fail(f"{str(run_dir)!r} is a `{cfg.get('command')}` run; only training runs resume")
+    try:
+        cfg = removed.check(cfg, f"run folder {str(run_dir)!r}")
+    except MosabError as err:
+        return _fail(str(err))
     if overrides:  # the recorded config is the run's: later resumes and reports see the new budget
         cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist(overrides))
         io.atomic_write(cfg_file, lambda p: OmegaConf.save(cfg, p))

@@ -47,7 +47,6 @@ SLOT_CONTENT = {
     "collision_recent": "fraction of the last `history` steps with a collision",
     "prev_action": "the action just executed (the previous action output), in [-1, 1]",
     "goal": "1 per still-wanted target category, else 0",
-    "frontier": "with frontier_hint only: per bin, how close the frontier comes in the coarse crop (frontier_note)",
     "target": "with target_hint only: per bin, how close a still-wanted target comes in the coarse crop (target_note)",
 }
 
@@ -59,7 +58,6 @@ class DeployedPolicy(nn.Module):
     def __init__(self, model, temperature: float, action_scale: float):
         super().__init__()
         self.encoder, self.actor, self.head = model.encoder, model.actor, model.head
-        self.head_encoder = model.head_encoder  # None: the head reads the shared features
         self.to_env = model.action.to_env  # a plain function of the parametrisation, no parameters
         self.register_buffer("head_index", model.head_index.clone(), persistent=False)
         self.num_bins, self.temperature, self.action_scale = model.num_bins, temperature, action_scale
@@ -83,20 +81,17 @@ class DeployedPolicy(nn.Module):
         action = self.to_env(td[POLICY_ACTION]).clamp(-1, 1).float() * self.action_scale
         if self.head is None:  # map-only: no prediction, so the uniform distribution
             return action, state.new_full((state.shape[0], self.num_bins), 1.0 / self.num_bins)
-        if self.head_encoder is not None:
-            self.head_encoder(td)
-            map_feat = td["head_feat"].float()
         out = self.head(torch.cat([map_feat, state[:, self.head_index]], -1)).float()
         return action, self.head.distribution(out, self.temperature).float()
 
 
-def model_from_checkpoint(st: dict):
+def model_from_checkpoint(st: dict, source: str = "the checkpoint"):
     """The checkpoint's model, built from its own config (no world or task needed:
     only the crop sizes shape the network), weights loaded, in eval mode."""
     from mosab.agents import checkpoint_io
     from mosab.agents.policy import build_model
 
-    cfg = checkpoint_io.config(st)
+    cfg = checkpoint_io.config(st, source)
     for part in ("coarse", "fine"):  # pre-trained ResNet weights: the checkpoint holds them already
         node = cfg.model.encoder.get(part)
         if node is not None and node.get("weights"):
@@ -166,31 +161,7 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
         "action_parametrisation": str(cfg.model.action.name),
         "state": {"dim": state_dim_of(sl), "slots": {k: [v.start, v.stop] for k, v in sl.items()},
                   "content": SLOT_CONTENT},
-        # model.mapped_direction: the robot side composes the direction slot itself
-        "mapped_direction": inputs.mapped_direction,
-        "mapped_direction_note": "if true, the direction slot holds a one-hot on the bearing bin of the closest "
-                                 "still-wanted target already on the map, and the previous prediction before one is",
-        # model.direction_filter_s: likewise composed on the robot side
-        "direction_filter_s": inputs.direction_filter_s,
-        "direction_filter_note": "if > 0, the direction slot holds the predictions filtered in the world frame: "
-                                 "f <- a f + (1 - a) rotate(prediction, yaw at the step it was made), a = exp(-1 / "
-                                 "(direction_filter_s * control_hz)), f uniform at the episode start, fed as "
-                                 "rotate(f, -yaw now) (mosab/task/core.py::predicted_direction)",
-        # model.history_frame: the frame the robot side keeps the history in
-        "history_frame": inputs.history_frame,
-        "history_frame_note": "made: each history entry as the program output it, in the heading of its step; "
-                              "heading: each entry turned by (yaw it was made at - yaw now) and pred_circvar over "
-                              "the arg-max angles plus those yaws (mosab/task/state.py::StateHistory.preds_in)",
-        # model.frontier_hint: the state ends in the frontier slot, read off the coarse crop
-        "frontier_hint": inputs.frontier_hint,
-        "frontier_metric": inputs.frontier_metric,
-        "frontier_note": f"if frontier_hint, the num_bins values at state.slots.frontier are, per bin, exp(-d / {SCALE_M} m) of "
-                         "the closest unexplored coarse-crop pixel 4-adjacent to a free, trace or door pixel, at "
-                         f"least {INNER_RADIUS_M} m out, 0 where none; frontier_metric line: d straight, the "
-                         "pixel's bearing bin (frontier_closeness); path: d along 8-connected free, trace or door "
-                         f"pixels from the {INNER_RADIUS_M} m disc, the bin where the path leaves it "
-                         "(frontier_path_closeness; mosab/mapping/frontier.py)",
-        # model.target_hint: the state ends in the target slot (after the frontier slot, if any)
+        # model.target_hint: the state ends in the target slot, read off the coarse crop
         "target_hint": inputs.target_hint,
         "target_note": f"if target_hint, the num_bins values at state.slots.target are, per bin, exp(-d / {SCALE_M} m) of the "
                        "shortest 8-connected path over free, trace or door coarse-crop pixels from the "
@@ -236,7 +207,7 @@ def export(cfg) -> dict:
         raise ConfigError(f"checkpoint={str(src)!r} does not exist; pass a training run folder, a "
                           f"checkpoints/*.pt file or a shipped agent's name")
     st = checkpoint_io.load(ck_path)
-    model, ck_cfg = model_from_checkpoint(st)
+    model, ck_cfg = model_from_checkpoint(st, f"checkpoint {str(ck_path)!r}")
     if opts["format"] == "checkpoint":
         from mosab.ship import ship
 

@@ -1,4 +1,4 @@
-"""Behaviour cloning (+ablation=bc_init): the action's inverse, the clone's fit on data with
+"""Behaviour cloning (the clone +ablation=target_hint_bc_moving starts from): the action's inverse, the clone's fit on data with
 a known answer, and the warm-up in which PPO leaves the cloned actor alone."""
 from __future__ import annotations
 
@@ -88,7 +88,7 @@ def test_the_clone_leaves_out_commands_slower_than_actor_min_linear():
     for min_linear in (0.0, 0.1):
         torch.manual_seed(0)
         net = predictor._Net(predictor._new_model(cfg, train, nb, hist, cats))
-        cloned = predictor._cloned(torch.from_numpy(train.action), min_linear).numpy()
+        cloned = predictor.clone_mask(train, min_linear)
         predictor.train_supervised(net, train, epochs=6, lr=2e-3, seed=0, actor_weight=1.0, cloned=cloned)
         clones[min_linear] = predictor._predict_actions(net, test)
     filtered = predictor.action_scores(clones[0.1], test, "bc")
@@ -96,16 +96,12 @@ def test_the_clone_leaves_out_commands_slower_than_actor_min_linear():
     assert clones[0.0][:, 0].mean() < 0.4  # the stops pull the unfiltered clone's speed down
 
 
-def test_without_actor_min_linear_every_command_is_cloned_and_relabel_turns_adds_the_relabelled_turns():
-    command = torch.tensor([[-0.2, 0.5], [0.0, 1.0], [0.05, 0.0], [0.8, -0.3]])
-    assert predictor._cloned(command, 0.0).tolist() == [True, True, True, True]
-    assert predictor._cloned(command, 0.1).tolist() == [False, False, False, True]
-    assert predictor._cloned(command, 0.1, turns=True).tolist() == [False, True, True, True]
-    assert predictor._cloned(command, 0.0, turns=True).tolist() == [True, True, True, True]
-    own, relabelled = _turn_dataset(config(), 4, 0), _turn_dataset(config(), 4, 1)
-    own.action[:] = relabelled.action[:] = command.numpy()
-    assert predictor.clone_mask([own, relabelled], 0.1, relabel_turns=True).tolist() == [
-        False, False, False, True, False, True, True, True]  # turns in place from the relabelled part only
+def test_without_actor_min_linear_every_command_is_cloned_with_it_only_the_fast_ones():
+    data = _turn_dataset(config(), 4, 0)
+    data.action[:] = [[-0.2, 0.5], [0.0, 1.0], [0.05, 0.0], [0.8, -0.3]]
+    assert predictor.clone_mask(data, 0.0).tolist() == [True, True, True, True]  # reversing ones too
+    assert predictor.clone_mask(data, 0.1).tolist() == [False, False, False, True]
+    assert predictor.clone_mask(data, 0.8).tolist() == [False, False, False, True]  # at least as fast
 
 
 def test_the_warm_up_trains_the_critic_and_leaves_the_actor_as_it_was(tmp_path):

@@ -234,8 +234,8 @@ def test_bench_predictor_cache_reads_back_the_same_data_and_symmetries_train(tmp
     for key in ("train_samples", "test_samples", "test_target_mapped_frac", "D_majority_top1", "D_mapped_bearing_top1"):
         assert a[key] == b[key]
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == cached
-    # a head that reads the frontier slot: the same cached datasets, the slot read off their crops
-    third = run_mosab(*common, "+ablation=frontier_path_head", f"hydra.run.dir={tmp_path}/f", cwd=tmp_path)
+    # a head that reads the target slot: the same cached datasets, the slot read off their crops
+    third = run_mosab(*common, "+ablation=target_hint", f"hydra.run.dir={tmp_path}/f", cwd=tmp_path)
     assert third.returncode == 0, third.stderr
     f = json.loads(third.stdout.strip().splitlines()[-1])
     assert f["D_majority_top1"] == a["D_majority_top1"] and f["collect_s"] < a["collect_s"]
@@ -298,23 +298,14 @@ def test_relabelled_rollouts_follow_the_checkpoint_and_record_the_behaviours_com
     assert not np.array_equal(relabelled.coarse, own.coarse)
     np.testing.assert_allclose(relabelled.action[:n], own.action[:n])  # the same first state: the oracle's command
     assert not np.allclose(relabelled.action, driven.action)
-    cfg.bench.predictor.behaviour = "sgolam"
-    scans = predictor._rollouts(cfg, 2, 1, 0, driver=str(run_dir))
-    cfg.bench.predictor.relabel_turns = True
-    planned = predictor._rollouts(cfg, 2, 1, 0, driver=str(run_dir))
-    assert (scans.action == (0.0, 1.0)).all()  # SGoLAM's opening scan: a label of the clock
-    assert not (planned.action == (0.0, 1.0)).all(1).all()  # without it, of the state (its plan)
-    cfg.bench.predictor.behaviour, cfg.bench.predictor.relabel_turns = "oracle", False
     common = ("bench", "predictor", "preset=smoke", hint, "bench.predictor.budget=tiny", f"bench.predictor.relabel={run_dir}")
     res = run_mosab(*common, "bench.predictor.actor_weight=1.0", "bench.predictor.actor_min_linear=0.1",
-                    "bench.predictor.relabel_turns=true", f"hydra.run.dir={tmp_path}/b", cwd=tmp_path)
+                    f"hydra.run.dir={tmp_path}/b", cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-3000:]
     result = json.loads(res.stdout.strip().splitlines()[-1])
-    assert result["relabel_turns"] is True and 0 < result["A_actor_samples_frac"] <= 1
+    assert 0 < result["A_actor_samples_frac"] <= 1
     tiny = predictor.BUDGETS["tiny"]
     assert result["relabel_env_steps"] == tiny[0] * n and result["train_env_steps"] == 2 * tiny[0] * n
     assert result["train_samples"] == 2 * tiny[0] // tiny[2] * n and 0 <= result["A_actor_turn_agree"] <= 1
     bad = run_mosab(*common, "bench.predictor.behaviour=random", f"hydra.run.dir={tmp_path}/x", cwd=tmp_path)
     assert bad.returncode == 2 and "bench.predictor.relabel labels a checkpoint's states" in bad.stderr
-    bad = run_mosab(*common, "bench.predictor.relabel_turns=true", f"hydra.run.dir={tmp_path}/y", cwd=tmp_path)
-    assert bad.returncode == 2 and "relabel_turns clones the relabelled turns" in bad.stderr

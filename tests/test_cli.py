@@ -51,19 +51,19 @@ def _job_cfg(*overrides: str, cwd: Path) -> str:
 
 
 def test_ablation_composes_from_another_directory(tmp_path):
-    out = _job_cfg("+ablation=paper_code", cwd=tmp_path)
-    assert "arm: paper_code" in out and "waypoint_m: 0.7" in out
+    out = _job_cfg("+ablation=grid_label", cwd=tmp_path)
+    assert "arm: grid_label" in out and "label: grid" in out
 
 
 def test_command_line_beats_the_ablation(tmp_path):
-    out = _job_cfg("+ablation=paper_code", "world.geodesic.waypoint_m=0.45", cwd=tmp_path)
-    assert "waypoint_m: 0.45" in out and "arm: paper_code" in out
+    out = _job_cfg("+ablation=grid_label", "world.geodesic.label=sight", cwd=tmp_path)
+    assert "label: sight" in out and "arm: grid_label" in out
 
 
 def test_unknown_ablation_is_an_error_not_a_silent_baseline(tmp_path):
     res = run_mosab("show", "scene", "--cfg", "job", "+ablation=no_such_thing", cwd=tmp_path)
     assert res.returncode != 0
-    assert "no_such_thing" in res.stderr and "paper_code" in res.stderr  # Hydra lists the options
+    assert "no_such_thing" in res.stderr and "grid_label" in res.stderr  # Hydra lists the options
 
 
 def test_ablation_guard_rejects_an_unapplied_ablation(capsys):
@@ -129,14 +129,14 @@ def test_wheel_install_composes_ablations_from_anywhere(tmp_path):
                     str(wheel_dir), str(REPO)], check=True, capture_output=True)
     wheel = next(wheel_dir.glob("mosab-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
-    assert "mosab/conf/config.yaml" in names and "mosab/conf/ablation/paper_code.yaml" in names
+    assert "mosab/conf/config.yaml" in names and "mosab/conf/ablation/grid_label.yaml" in names
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
                    check=True, capture_output=True)
-    code = "import sys; from mosab.cli import main; sys.exit(main(['show', 'scene', '--cfg', 'job', '+ablation=paper_code']))"
+    code = "import sys; from mosab.cli import main; sys.exit(main(['show', 'scene', '--cfg', 'job', '+ablation=grid_label']))"
     res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
                          env={"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"})
     assert res.returncode == 0, res.stderr
-    assert "arm: paper_code" in res.stdout
+    assert "arm: grid_label" in res.stdout
     # the code ran from the wheel, not from the checkout
     res = subprocess.run([sys.executable, "-c", "import mosab; print(mosab.__file__)"], cwd=tmp_path,
                          capture_output=True, text=True, env={"PYTHONPATH": str(site)})

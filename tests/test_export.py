@@ -18,7 +18,7 @@ from conftest import run_mosab
 from mosab import export
 from mosab.agents import checkpoint_io
 from mosab.agents.learned import LearnedAgent
-from mosab.task.core import build_task
+from mosab.task.core import StateInputs, build_task
 from mosab.task.state import slots
 
 SCALE, TEMPERATURE = 0.55, 0.1
@@ -124,9 +124,7 @@ def test_the_metadata_holds_the_knobs_crops_and_state_layout(smoke_run, exported
     assert meta["state"]["slots"] == {k: [v.start, v.stop] for k, v in sl.items()}
     assert meta["state"]["dim"] == sl["goal"].stop == summary["state_dim"]
     assert meta["num_bins"] == 12 and meta["has_head"] is True and meta["mosab_version"]
-    assert meta["mapped_direction"] is False  # the default: the direction slot is the previous prediction
-    assert meta["direction_filter_s"] == 0.0  # ... not filtered
-    assert meta["history_frame"] == "made"  # ... and the history as it was made
+    assert meta["target_hint"] is False and "target" not in meta["state"]["slots"]  # the default: no target slot
     assert meta["checkpoint"] == str((smoke_run / "checkpoints" / "latest.pt").resolve())
 
 
@@ -205,9 +203,9 @@ def test_an_unknown_format_or_a_missing_checkpoint_is_a_one_line_error(smoke_run
 
 
 @pytest.mark.parametrize("overrides", [("action=diffdrive_tanh",), ("+ablation=discrete_actions",),
-                                       ("+ablation=forward_only",),
+                                       ("+ablation=reverse",),
                                        ("+ablation=map_only",), ("+ablation=goal_prediction",),
-                                       ("+ablation=head_own_encoder",),
+                                       ("+ablation=target_hint",),
                                        ("encoder=paper", "obs.coarse_px=40", "obs.fine_px=40")],
                          ids=lambda o: " ".join(o))
 def test_every_action_parametrisation_and_head_exports_like_the_agent(tmp_path, overrides):
@@ -228,7 +226,7 @@ def test_every_action_parametrisation_and_head_exports_like_the_agent(tmp_path, 
     summary = export.export(job)
     assert summary["out"] == str(tmp_path / "ck.pt2")
     st = checkpoint_io.load(ck)
-    agent = LearnedAgent(checkpoint_io.load_model(st, task), temperature=TEMPERATURE)
+    agent = LearnedAgent(checkpoint_io.load_model(st, task), temperature=TEMPERATURE, inputs=StateInputs.of(cfg.model))
     rec = record(task, agent, steps=3)
     policy = torch.export.load(summary["out"]).module()
     with torch.no_grad():

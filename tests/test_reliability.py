@@ -108,10 +108,17 @@ def test_sigterm_saves_a_checkpoint_exits_143_and_resumes_exactly(reference, tmp
 
 
 def test_resume_with_a_bigger_budget_extends_a_finished_run_to_the_uninterrupted_one(reference, tmp_path):
+    from omegaconf import OmegaConf
+
     run_dir = tmp_path / "run"
     half = [a if a != "train.total_steps=1024" else "train.total_steps=512" for a in SMOKE]
     assert run_mosab(*half, f"hydra.run.dir={run_dir}", cwd=tmp_path).returncode == 0
     assert rows_written(run_dir) == 4
+    recorded = run_dir / ".hydra" / "config.yaml"
+    cfg = OmegaConf.load(recorded)  # as a run folder of 68f4730 records it: removed switches at their defaults
+    for key, value in (("model.history_frame", "made"), ("task.reward_distance", "signed"), ("train.head_replay", 0)):
+        OmegaConf.update(cfg, key, value, force_add=True)
+    OmegaConf.save(cfg, recorded)
     res = run_mosab("resume", str(run_dir), "train.total_steps=1024", cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-3000:]
     same_logs(reference, run_dir)  # 4 updates, then 4 more: the 8 of the run trained to 1024 at once
@@ -120,6 +127,12 @@ def test_resume_with_a_bigger_budget_extends_a_finished_run_to_the_uninterrupted
         res = run_mosab("resume", str(run_dir), bad, cwd=tmp_path)
         assert res.returncode == 2 and "mosab resume can change only train.total_steps=..." in res.stderr
     assert rows_written(run_dir) == 8
+    OmegaConf.update(cfg, "train.head_labels", "finished", force_add=True)  # a switch at another value: refused
+    OmegaConf.save(cfg, recorded)
+    res = run_mosab("resume", str(run_dir), cwd=tmp_path)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1
+    assert f"run folder '{run_dir}' was trained with train.head_labels=finished, a switch removed on 2026-12-21" \
+        in res.stderr
 
 
 def _trainer(run_dir: Path, *overrides: str, preset: str = "smoke") -> Trainer:
@@ -287,7 +300,7 @@ def test_bad_input_is_one_line_naming_the_problem_with_exit_2(case, tmp_path, ca
 
 def test_hydra_errors_exit_2_from_the_console_script(tmp_path):
     res = run_mosab("show", "scene", "+ablation=no_such_thing", cwd=tmp_path)
-    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "paper_code" in res.stderr
+    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "grid_label" in res.stderr
 
 
 def test_a_checkpoint_of_another_architecture_names_the_keys(reference, tmp_path, capsys):

@@ -9,15 +9,24 @@ from omegaconf import OmegaConf
 
 from mosab.agents.mirror import mirror_state
 from mosab.errors import ConfigError
-from mosab.mapping.frontier import frontier_path_closeness, target_path_closeness
+from mosab.mapping.frontier import INNER_RADIUS_M, target_path_closeness
 from mosab.mapping.palette import Palette
 from mosab.task import state as state_mod
 from mosab.task.core import StateInputs
 from mosab.task.episodes import Episode
 
 from conftest import crops_dataset
-from test_frontier import AHEAD, EXTENT, LEFT, PIXEL, SIZE, paint
 from test_task import drive, room, task_in
+
+SIZE, EXTENT = 64, 14.784
+PIXEL = EXTENT / SIZE
+CENTRE = (0.5 * SIZE - np.arange(SIZE) - 0.5) * PIXEL
+AHEAD, LEFT = np.meshgrid(CENTRE, CENTRE, indexing="ij")  # row: ahead of the robot, column: left of it
+
+
+def paint(crop, where, rgb):
+    for ch in range(3):
+        crop[ch][where] = rgb[ch]
 
 
 def walled(pal, n=1):
@@ -63,38 +72,43 @@ def test_a_target_no_path_reaches_is_left_out():
     assert not target_path_closeness(crop, pal, EXTENT, 12).any()
 
 
-def test_the_task_appends_the_target_slot_after_the_frontier_slot_and_it_shows_a_seen_target():
+def test_a_target_inside_the_robots_disc_is_left_out():
+    pal = Palette()
+    crop = walled(pal)
+    paint(crop[0], np.hypot(AHEAD, LEFT) < 3.0, pal.free)
+    paint(crop[0], (np.abs(AHEAD) < 0.2) & (LEFT > 0.3) & (LEFT < 0.6), pal.targets[0])  # within INNER_RADIUS_M
+    assert not target_path_closeness(crop, pal, EXTENT, 12).any()
+    paint(crop[0], (np.abs(AHEAD) < 0.2) & (LEFT > 2.0) & (LEFT < 2.4), pal.targets[0])  # one further out is not
+    assert target_path_closeness(crop, pal, EXTENT, 12)[0].argmax() == 3
+
+
+def test_the_task_appends_the_target_slot_only_when_asked_and_it_shows_a_seen_target():
     t = task_in(room(), Episode(0, (1.0, 2.0, 0.0), (4,), ((5.5, 2.0),)))
     drive(t, [0.0, 0.0], 1)
     base = t.observe()["state"]
-    assert "target" not in t.slots
-    t.inputs = StateInputs(frontier_hint=True, target_hint=True)
+    assert base.shape[1] == state_mod.state_dim() and "target" not in t.slots
+    t.inputs = StateInputs(target_hint=True)
     obs, s = t.observe(), t.slots
-    assert obs["state"].shape[1] == state_mod.state_dim(frontier=True, target=True) == base.shape[1] + 24
-    assert s["target"].start == s["frontier"].stop == base.shape[1] + 12
-    assert np.array_equal(obs["state"][:, :base.shape[1]], base)
+    assert obs["state"].shape[1] == state_mod.state_dim(target=True) == base.shape[1] + 12
+    assert s["target"].start == base.shape[1]
+    assert np.array_equal(obs["state"][:, :base.shape[1]], base)  # every other slot keeps its place
     expected = target_path_closeness(obs["coarse_map"], t.palette, t.obs_cfg.coarse_m, 12)
     assert np.array_equal(obs["state"][:, s["target"]], expected)
+    assert np.array_equal(t.state()[:, s["target"]], expected)  # the same without crops at hand
     assert obs["target_seen"][0] and expected.any()  # the target 4.5 m straight ahead in an empty room
     assert expected[0].argmax() == obs["waypoint_bin"][0] == 0
-    t.inputs = StateInputs(target_hint=True)
-    assert t.slots["target"].start == base.shape[1]
 
 
-def test_the_mirrored_state_mirrors_both_hint_slots():
-    sl = state_mod.slots(frontier=True, target=True)
-    state = torch.rand(3, state_mod.state_dim(frontier=True, target=True))
+def test_the_mirrored_state_mirrors_the_target_slot():
+    sl = state_mod.slots(target=True)
+    state = torch.rand(3, state_mod.state_dim(target=True))
     out = mirror_state(state, 12, 16, 6)
     perm = (-torch.arange(12)) % 12
-    for name in ("frontier", "target"):
-        assert torch.equal(out[:, sl[name]], state[:, sl[name]][:, perm])
+    assert torch.equal(out[:, sl["target"]], state[:, sl["target"]][:, perm])
     assert torch.equal(mirror_state(out, 12, 16, 6), state)
-    only = torch.rand(2, state_mod.state_dim(target=True))  # the target slot alone
-    t = state_mod.slots(target=True)["target"]
-    assert torch.equal(mirror_state(only, 12, 16, 6)[:, t], only[:, t][:, perm])
 
 
-def test_the_predictor_benchmark_appends_the_hint_slots_a_model_reads():
+def test_the_predictor_benchmark_appends_the_target_slot_a_model_reads():
     from mosab.eval.predictor import for_model
 
     pal = Palette()
@@ -104,16 +118,16 @@ def test_the_predictor_benchmark_appends_the_hint_slots_a_model_reads():
     m, data = len(coarse), crops_dataset(coarse)
     cfg = OmegaConf.create({"world": {"geodesic": {"num_bins": 12}}, "task": {"history": 16, "num_categories": 6},
                             "obs": {"coarse_m": EXTENT, "palette": {}}})
-    both = {"frontier_hint": True, "frontier_metric": "path", "target_hint": True}
-    out = for_model(data, cfg, both)
-    sl = state_mod.slots(frontier=True, target=True)
-    assert out.state.shape == (m, state_mod.state_dim(frontier=True, target=True))
-    assert np.array_equal(out.state[:, sl["frontier"]], frontier_path_closeness(coarse, pal, EXTENT, 12))
+    assert for_model(data, cfg, {"target_hint": False}) is data
+    out = for_model(data, cfg, {"target_hint": True})
+    sl = state_mod.slots(target=True)
+    assert out.state.shape == (m, state_mod.state_dim(target=True))
+    assert np.array_equal(out.state[:, :state_mod.state_dim()], data.state)
     assert np.array_equal(out.state[:, sl["target"]], target_path_closeness(coarse, pal, EXTENT, 12))
     assert out.state[0, sl["target"]].argmax() == 9 and not out.state[1, sl["target"]].any()  # 90 deg right
-    assert for_model(out, cfg, both) is out
+    assert for_model(out, cfg, {"target_hint": True}) is out  # already laid out
     with pytest.raises(ConfigError, match="roll the dataset again"):
-        for_model(out, cfg, {"target_hint": True})
+        for_model(out, cfg, {"target_hint": False})
 
 
 def test_the_head_reads_the_target_slot_only_where_the_state_has_it(tmp_path):

@@ -11,8 +11,7 @@ from mosab.sim.sources import ProceduralSource
 from mosab.sim.world import WorldConfig
 from mosab.task import state as state_mod
 from mosab.task.config import TaskConfig
-from mosab.task.core import ObsConfig, SearchTask, StateInputs
-from mosab.task.state import rotate_bins
+from mosab.task.core import ObsConfig, SearchTask
 from mosab.task.episodes import Episode, episode_set, sample_episode
 
 CELL = 0.033
@@ -144,28 +143,6 @@ def test_target_seen_label_turns_on_when_the_closest_target_is_mapped():
     assert t.map.seen[0, 0] and t.observe()["target_seen"][0]
 
 
-def test_the_privileged_vector_holds_the_ground_truth_a_critic_may_read():
-    # target 3 m ahead behind the camera: not yet mapped, label straight back (bin 6 of 12)
-    t = task_in(room(), Episode(0, (1.0, 2.0, np.pi), (2, 4), ((4.0, 2.0), (6.0, 3.0))))
-    t.pred_episode[0] = True
-    p = t.observe()["privileged"][0]
-    assert p.shape == (12 + 5,) and p.dtype == np.float32
-    assert p[:12].argmax() == 6 and p[:12].sum() == 1.0
-    d = t.labels["goal_dist"][0]
-    assert d == pytest.approx(3.0, abs=0.05)
-    assert p[12] == pytest.approx(np.exp(-d / 3.0), rel=1e-5) and p[13] == pytest.approx(d / 30.0, rel=1e-5)
-    assert p[14] == 0.0 and p[15] == pytest.approx(2 / 6) and p[16] == 1.0
-    for _ in range(40):  # turn until the closest target is on the map
-        drive(t, [0.0, 1.0], 1)
-        if t.map.seen[0, 0]:
-            break
-    assert t.observe()["privileged"][0, 14] == 1.0
-    t.wanted[0] = False  # none left: only the episode kind remains
-    t._update_labels()
-    assert np.array_equal(t.privileged()[0], np.r_[np.zeros(16), 1.0].astype(np.float32))
-    assert t.state().shape[1] == state_mod.state_dim(12, t.history.history, 6)  # the state has none of it
-
-
 def test_no_reward_jump_when_the_closest_target_changes():
     # two targets; driving left->right the closest switches from A to B, never found (blind: behind us)
     ep = Episode(0, (1.0, 2.0, 0.0), (0, 1), ((0.6, 3.5), (5.8, 2.0)))
@@ -176,50 +153,6 @@ def test_no_reward_jump_when_the_closest_target_changes():
         closest.append(int(np.argmin(np.where(t.wanted[0], t.dist[0], np.inf))))
         assert abs(r[0] + 0.0025) <= 0.05 + 1e-3 + 0.01  # |progress| <= distance moved (+ grid slack)
     assert 0 in closest and 1 in closest
-
-
-def test_new_best_progress_rewards_only_getting_closer_than_ever():
-    # target 1.5 m behind the robot (never found): drive 1 m away, turn round, drive back past the start
-    ep = Episode(0, (2.5, 2.0, 0.0), (0,), ((1.0, 2.0),))
-    signed, best = (task_in(room(), ep, found_dist_m=0.01, reward_distance=mode) for mode in ("signed", "new_best"))
-    plan = [([1.0, 0.0], 20), ([0.0, 1.0], 32), ([1.0, 0.0], 40)]
-    r_signed, r_best, dist = [], [], []
-    for action, steps in plan:
-        r_signed += [r[0][0] for r in drive(signed, action, steps)]
-        r_best += [r[0][0] for r in drive(best, action, steps)]
-        dist += [best.dist[0, 0]]
-    progress = np.array(r_best) + 0.0025
-    assert (progress >= -1e-9).all()  # moving away costs nothing
-    assert progress[:20] == pytest.approx(0.0, abs=1e-9) and min(r_signed[:20]) < -0.04  # the paper's reward penalises it
-    start_d = 1.5
-    closest = min(start_d, best.dist[0, 0])
-    assert progress.sum() == pytest.approx(start_d - closest, abs=0.02)  # rewarded once, for the new ground only
-    assert best.dist[0, 0] < start_d - 0.3  # it did get closer than at the start
-    assert np.array_equal(signed.world.pose, best.world.pose)  # the reward changes nothing else
-    with pytest.raises(ConfigError, match="reward_distance must be"):
-        TaskConfig(reward_distance="clipped")
-
-
-def test_explore_reward_pays_once_for_each_m2_the_scan_uncovers():
-    # turning in place in an empty room: every new view pays, the first scan (the start's) does not,
-    # and once the robot has looked all round nothing more is new
-    ep = Episode(0, (3.3, 2.0, 0.0), (0,), ((1.0, 2.0),))
-    plain, bonus = (task_in(room(), ep, found_dist_m=0.01, reward_explore=w) for w in (0.0, 0.05))
-    turns = 2 * int(np.ceil(2 * np.pi / 0.1))  # two full turns at 1 rad/s, 10 Hz
-    extra = [drive(bonus, [0.0, 1.0], 1)[0][0][0] - drive(plain, [0.0, 1.0], 1)[0][0][0]]
-    start_view = bonus.map.explored_m2(bonus.world, 0)
-    extra += [rb[0][0] - rp[0][0] for rp, rb in zip(drive(plain, [0.0, 1.0], turns - 1),
-                                                     drive(bonus, [0.0, 1.0], turns - 1))]
-    extra = np.array(extra)
-    assert extra[0] == 0.0 and (extra >= 0).all() and extra[1:10].min() > 0
-    assert extra[turns // 2 + 2:].sum() == pytest.approx(0.0, abs=1e-6)  # the second turn sees nothing new
-    explored = bonus.map.explored_m2(bonus.world, 0)
-    assert explored > 2 * start_view > 0  # the room is 6.6 m x 4.0 m; the start saw a third of it
-    # all the rest, less the trace under the robot (painted, not scanned): 0.07 m2
-    assert extra.sum() == pytest.approx(0.05 * (explored - start_view), rel=0.01)
-    assert np.array_equal(plain.world.pose, bonus.world.pose)  # the reward changes nothing else
-    with pytest.raises(ConfigError, match="reward_explore must be"):
-        TaskConfig(reward_explore=-1.0)
 
 
 def test_collision_penalty_and_termination():
@@ -347,117 +280,17 @@ def test_in_open_space_the_label_is_the_targets_bearing_in_the_crop():
     assert checked >= 20
 
 
-def test_soft_ground_truth_direction_peaks_at_the_label():
-    src = ProceduralSource("train", num_scenes=4, base_seed=0)
-    soft = SearchTask(src, TaskConfig(k_max=3, gt_kappa=3.0), WorldConfig(num_envs=4), SMALL, seed=0)
-    hard = SearchTask(src, TaskConfig(k_max=3), WorldConfig(num_envs=4), SMALL, seed=0)
-    for t in (soft, hard):
-        t.reset(np.arange(4))
-    d = soft.state()[:, soft.slots["direction"]]
-    np.testing.assert_allclose(d.sum(1), 1.0, atol=1e-5)
-    assert (d.argmax(1) == soft.labels["waypoint_bin"]).all() and 0.25 < d.max() < 0.45  # as soft as a prediction
-    one_hot = hard.state()[:, hard.slots["direction"]]
-    assert (one_hot.max(1) == 1.0).all() and (one_hot.sum(1) == 1.0).all()
-    with pytest.raises(ConfigError, match="gt_kappa"):
-        TaskConfig(gt_kappa=0.0)
-
-
-@pytest.mark.parametrize("heading, expected_bin", [(0.0, 1), (0.3, 0), (0.8, 11)])
-def test_mapped_direction_feeds_the_bearing_of_a_mapped_target_in_prediction_episodes(heading, expected_bin):
-    # target 0 at 26.6 deg left of +x, 2.2 m away, in the camera's view; target 1 behind the
-    # robot (never scanned from here): after one step standing still only the first is on the map
-    t = task_in(room(), Episode(0, (1.0, 2.0, heading), (2, 3), ((3.0, 3.0), (0.3, 1.0))), k_min=2, k_max=2)
-    drive(t, [0.0, 0.0], 1)
-    assert t.map.seen[0, :2].tolist() == [True, False]
-    one_hot = np.eye(12, dtype=np.float32)[expected_bin]
-    assert np.array_equal(t.mapped_bearing()[0], one_hot)
-    s, pred = state_mod.slots()["direction"], np.full((1, 12), 1 / 12, np.float32)
-    t.pred_episode[0], t.history.last_pred[:] = True, pred
-    assert np.allclose(t.state()[0][s], pred)  # off (the default): the prediction
-    t.inputs = StateInputs(mapped_direction=True)
-    assert np.array_equal(t.state()[0][s], one_hot)  # on: the mapped target's bearing
-    t.pred_episode[0] = False
-    assert t.state()[0][s].argmax() == t.labels["waypoint_bin"][0]  # ground-truth episodes keep the label
-    t.pred_episode[0], t.wanted[0, 0] = True, False  # once the mapped one is found, only the unmapped one is left
-    assert not t.mapped_bearing().any() and np.allclose(t.state()[0][s], pred)
-
-
-def test_rotate_bins_turns_a_distribution_counter_clockwise_and_keeps_its_mass():
-    rng = np.random.default_rng(0)
-    p = rng.dirichlet(np.ones(12), size=4).astype(np.float32)
-    whole = rotate_bins(p, np.full(4, 2 * 2 * np.pi / 12))  # two bins exactly: a shift
-    np.testing.assert_allclose(whole, np.roll(p, 2, axis=1), atol=1e-6)
-    np.testing.assert_allclose(rotate_bins(p, np.full(4, -2 * np.pi)), p, atol=1e-6)  # a full turn
-    half = rotate_bins(np.eye(12, dtype=np.float32)[[0]], np.array([np.pi / 12]))  # half a bin left
-    np.testing.assert_allclose(half[0, [0, 1]], [0.5, 0.5], atol=1e-6)
-    angles = rng.uniform(-7, 7, size=4)
-    turned = rotate_bins(p, angles)
-    np.testing.assert_allclose(turned.sum(1), 1.0, atol=1e-5)
-    centres = np.arange(12) * 2 * np.pi / 12  # the mean direction turns by the angle
-    mean = lambda q: np.angle((q * np.exp(1j * centres)).sum(1))
-    np.testing.assert_allclose(np.angle(np.exp(1j * (mean(turned) - mean(p) - angles))), 0.0, atol=0.08)
-
-
-def test_history_in_the_current_heading_holds_a_world_fixed_guess_still():
-    # the robot turns on the spot while its guess names world angle 0 (so the bin it outputs
-    # moves the other way): turned into the current heading every history entry agrees, and
-    # the guesses' circular variance is that of a guess held still; as made, they spread
-    width = 2 * np.pi / 12
-
-    def run(frame):
-        t = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
-        t.inputs = StateInputs(history_frame=frame)
-        for _ in range(30):
-            b = int(np.round(-t.world.pose[0, 2] / width)) % 12
-            t.step(np.array([[0.0, 1.0]]), np.eye(12, dtype=np.float32)[[b]])
-        state = t.state()[0]
-        hist = state[t.slots["pred_history"]].reshape(t.task_cfg.history, 12)
-        now = int(np.round(-t.world.pose[0, 2] / width)) % 12  # world angle 0 in today's heading
-        off = np.abs((hist.argmax(1) - now + 6) % 12 - 6)
-        return t, hist, off, float(state[t.slots["pred_circvar"]][0])
-
-    t, hist, off, circvar = run("heading")
-    _, _, off_made, circvar_made = run("made")  # the paper's: each entry in the frame it was made in
-    assert off.max() <= 1 and off_made.max() >= 3  # it turned by 3+ bins over the history
-    assert circvar < 0.02 and circvar_made > 0.1
-    np.testing.assert_allclose(hist.sum(1), 1.0, atol=1e-5)  # turned, not lost
-    t2 = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
-    t2.inputs = t.inputs
-    t2.load_state_dict(t.state_dict())  # the headings resume with the history
-    np.testing.assert_array_equal(t2.state(), t.state())
+def test_a_task_state_saved_with_entries_of_removed_switches_still_loads():
+    # task states saved before 2026-12-21 (68f4730) also hold the direction filter, the new_best leg and the headings
+    ep = Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),))
+    t = task_in(room(), ep)
+    t.pred_episode[0] = True
+    for _ in range(5):
+        t.step(np.array([[0.5, 0.3]]), np.eye(12, dtype=np.float32)[[3]])
     old = t.state_dict()
-    for k in ("yaws", "last_yaw"):  # a task state saved before headings were kept still loads
-        old["history"].pop(k)
+    old.update(best=np.zeros(1), direction_world=np.full((1, 12), 1 / 12, np.float32))
+    old["history"].update(yaws=np.zeros((1, 16)), last_yaw=np.zeros(1))
+    t2 = task_in(room(), ep)
     t2.load_state_dict(old)
-
-
-@pytest.mark.parametrize("seconds", [0.0, 1.0])
-def test_direction_filter_holds_a_world_fixed_guess_and_flattens_one_that_turns_with_the_robot(seconds):
-    # the robot turns on the spot; guess A always names world angle 0 (so its bin moves as the
-    # robot turns), guess B always says "straight ahead" (it turns with the robot)
-    def run(guess):
-        t = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
-        t.inputs, t.pred_episode[0] = StateInputs(direction_filter_s=seconds), True
-        for _ in range(40):
-            yaw = t.world.pose[0, 2]
-            b = 0 if guess == "ahead" else int(np.round(-yaw / (2 * np.pi / 12))) % 12
-            t.step(np.array([[0.0, 1.0]]), np.eye(12, dtype=np.float32)[[b]])
-        return t, t.state()[0][t.slots["direction"]]
-    fixed_task, fixed = run("world")
-    _, turning = run("ahead")
-    assert fixed_task.world.pose[0, 2] != 0.0  # it did turn
-    world_zero = int(np.round(-fixed_task.world.pose[0, 2] / (2 * np.pi / 12))) % 12
-    assert abs((int(fixed.argmax()) - world_zero + 6) % 12 - 6) <= 1  # still pointing at world angle 0
-    np.testing.assert_allclose([fixed.sum(), turning.sum()], 1.0, atol=1e-5)
-    if seconds == 0:  # off (the default): the last prediction as it is
-        assert turning.max() == 1.0 and turning.argmax() == 0 and fixed.max() == 1.0
-    else:
-        top2 = lambda q: np.sort(q)[-2:].sum()  # a guess rounded to whole bins spreads over two
-        assert top2(fixed) > 0.8 and top2(turning) < 0.7 * top2(fixed)  # the turning guess is flattened ...
-        assert int(turning.argmax()) in (9, 10, 11)  # ... and trails the left turn instead of leading it
-    t2 = task_in(room(), Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),)), k_min=1, k_max=1)
-    t2.inputs = StateInputs(direction_filter_s=seconds)
-    t2.load_state_dict(fixed_task.state_dict())  # the filter resumes exactly
-    np.testing.assert_array_equal(t2.direction_world, fixed_task.direction_world)
-    t2.reset(np.array([0]), [Episode(0, (3.0, 2.0, 0.0), (2,), ((1.0, 1.0),))])
-    np.testing.assert_allclose(t2.direction_world, 1 / 12)  # a new episode starts uniform
+    np.testing.assert_array_equal(t2.state(), t.state())
+    assert t2.pred_episode[0]

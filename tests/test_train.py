@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -150,21 +151,19 @@ def test_crops_scale_straight_to_bf16_with_the_bits_of_float32_scaling():
 def test_every_ablation_composes_and_trains(tmp_path):
     from mosab.agents.checkpoint_io import write_init
 
-    # `pretrained` starts from model.init=pretrained/cpu.pt (relative to the cwd): a smoke-sized one here
+    # the clones' arms start from model.init=pretrained/<file> (relative to the cwd): smoke-sized ones here
     (tmp_path / "pretrained").mkdir()
-    write_init(tmp_path / "pretrained" / "cpu.pt", trainer(tmp_path / "init").model, {"made_by": "this test"})
-    write_init(tmp_path / "pretrained" / "bc.pt", trainer(tmp_path / "init").model, {"made_by": "this test"}, actor=True)
-    for name in ("bc_target_hint.pt", "bc_target_hint_moving.pt", "bc_target_hint_moving_sym.pt"):
+    for name in ("bc_target_hint_moving.pt", "bc_target_hint_moving_sym.pt"):
         write_init(tmp_path / "pretrained" / name, trainer(tmp_path / "init", "+ablation=target_hint").model,
                    {"made_by": "this test"}, actor=True)
-    # one evaluation block per arm, of the smoke preset's episodes (paper_length's 3,500 steps are train.task's)
+    # one evaluation block per arm, of the smoke preset's episodes
     res = run_mosab("-m", "+ablation=glob(*)", "preset=smoke", "train.total_steps=128", "train.eval_every=0",
                     "eval.splits.seen=null", f"hydra.sweep.dir={tmp_path}/sweep", cwd=tmp_path, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     runs = sorted((tmp_path / "sweep").glob("*/run.json"))
     arms = {json.loads(p.read_text())["arm"] for p in runs}
     expected = {p.stem for p in (Path(__file__).parents[1] / "ablations").glob("*.yaml")}
-    assert arms == expected and len(expected) >= 10
+    assert arms == expected and len(expected) == 20
     for p in runs:  # learned arms train; baseline arms (agent=...) are only evaluated; all are evaluated
         learned = json.loads(p.read_text())["choices"]["agent"] is None
         assert (p.parent / "train_summary.json").is_file() == learned, p
@@ -224,42 +223,6 @@ def test_gradient_stopping(tmp_path):
     assert all(g == 0 for g in probe)
 
 
-def _critic_encoder_grad(tr: Trainer) -> tuple[float, float]:
-    """Gradient norms of the value alone w.r.t. the encoder and w.r.t. the critic."""
-    obs = tr.task.observe()
-    td = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in obs.items()}
-    tr.optim.zero_grad(set_to_none=True)
-    feat = tr.model.encoder.module(td["coarse_map"], td["fine_map"])
-    tr.model.critic.module(feat, td["state"]).sum().backward()
-    norm = lambda mod: float(sum(p.grad.abs().sum() for p in mod.parameters() if p.grad is not None))
-    return norm(tr.model.encoder), norm(tr.model.critic)
-
-
-def test_a_detached_critic_leaves_the_encoder_to_the_actor_and_the_head(tmp_path):
-    enc, critic = _critic_encoder_grad(trainer(tmp_path, "+ablation=critic_detached", "train.bf16=false"))
-    assert enc == 0.0 and critic > 0.0
-    enc, critic = _critic_encoder_grad(trainer(tmp_path, "train.bf16=false"))
-    assert enc > 0.0 and critic > 0.0
-
-
-def test_a_privileged_critic_reads_the_ground_truth_and_the_actor_never_does(tmp_path):
-    tr = trainer(tmp_path, "model.critic_privileged=true", "train.bf16=false")
-    td = tr.env.reset()
-    assert tr.model.critic.in_keys == ["map_feat", "state", "privileged"]
-    tr.model.encode(td)
-    other = td.clone()
-    other["privileged"] = torch.rand_like(td["privileged"])
-    with torch.no_grad():
-        value, value_other = tr.model.critic(td.clone())["state_value"], tr.model.critic(other)["state_value"]
-        loc = tr.model.actor.module[0](td.clone())["loc"]  # the actor's mean
-        loc_other = tr.model.actor.module[0](other.clone())["loc"]
-    assert not torch.allclose(value, value_other) and torch.equal(loc, loc_other)
-    summary = tr.train()  # collection, GAE's bootstrap on the next observation and the update all find it
-    assert summary["env_steps"] >= 256
-    plain = trainer(tmp_path / "plain", "train.bf16=false")
-    assert plain.model.critic.in_keys == ["map_feat", "state"]
-
-
 def test_a_linear_learning_rate_falls_from_train_lr_towards_zero_at_total_steps(tmp_path):
     tr = trainer(tmp_path, "train.lr_schedule=linear", "train.lr=0.001", "train.eval_every=0", "train.total_steps=1024")
     per_update = tr.task.num_envs * int(tr.cfg.train.rollout_steps)
@@ -273,28 +236,6 @@ def test_a_linear_learning_rate_falls_from_train_lr_towards_zero_at_total_steps(
     assert "lr" not in pd.read_csv(tmp_path / "const" / "metrics.csv")  # constant runs keep their columns
     with pytest.raises(ConfigError, match="train.lr_schedule must be one of constant, linear"):
         trainer(tmp_path / "bad", "train.lr_schedule=cosine")
-
-
-def test_a_head_with_its_own_encoder_is_trained_by_the_prediction_loss_alone(tmp_path):
-    from tensordict import TensorDict
-
-    tr = trainer(tmp_path, "+ablation=head_own_encoder", "train.bf16=false")
-    m = tr.model
-    obs = tr.task.observe()
-    grads = lambda mod: float(sum(p.grad.abs().sum() for p in mod.parameters() if p.grad is not None))
-    for loss, trained, untouched in (("policy", m.encoder, m.head_encoder), ("head", m.head_encoder, m.encoder)):
-        td = TensorDict({k: torch.from_numpy(np.ascontiguousarray(obs[k])) for k in ("coarse_map", "fine_map", "state")},
-                        batch_size=[tr.task.num_envs])
-        tr.optim.zero_grad(set_to_none=True)
-        m.encode(td)
-        if loss == "policy":
-            m.actor(td)
-            m.critic(td)
-            (td["loc"].sum() + td["state_value"].sum()).backward()
-        else:
-            m.head(m.head_input(m.head_feat(td), td["state"])).logsumexp(-1).sum().backward()
-        assert grads(trained) > 0 and grads(untouched) == 0, loss
-    assert not torch.equal(td["head_feat"], td["map_feat"])  # two encoders, two inits
 
 
 def _head_reads(tr, slot: str) -> bool:
@@ -323,19 +264,9 @@ def test_head_reads_the_configured_state_slots(tmp_path):
         trainer(tmp_path / "bad", "model.head.state_slots=[direction,goal]")
 
 
-def test_the_head_reads_the_frontier_slot_only_where_the_state_has_it(tmp_path):
-    from mosab.task.state import slots
-
-    tr = trainer(tmp_path / "run", "+ablation=frontier_path_head")
-    sl = slots(frontier=True)
-    assert set(range(sl["frontier"].start, sl["frontier"].stop)) <= set(tr.model.head_index.tolist())
-    with pytest.raises(ConfigError, match="frontier, which the state has only with model.frontier_hint=true"):
-        trainer(tmp_path / "bad", "+ablation=frontier_path_head", "model.frontier_hint=false")
-
-
 def test_the_cpu_preset_and_the_one_before_it():
     """preset=cpu trains the small CNN with 2 PPO epochs; preset=cpu_nature is the CPU preset
-    before session 22 (NatureCNN, 4 epochs), every other key the same."""
+    before 2026-12-20 (NatureCNN, 4 epochs), every other key the same."""
     from omegaconf import OmegaConf
 
     cpu, before = config("preset=cpu"), config("preset=cpu_nature")
@@ -355,8 +286,8 @@ def test_a_head_config_without_state_slots_reads_every_allowed_slot():
     from mosab.agents.policy import _head_slots
     from mosab.task.state import HEAD_SLOTS
 
-    assert _head_slots(OmegaConf.create({"name": "waypoint_bins"})) == HEAD_SLOTS[:-2]  # all but the newer hints
-    assert HEAD_SLOTS[-2:] == ("frontier", "target")
+    assert _head_slots(OmegaConf.create({"name": "waypoint_bins"})) == HEAD_SLOTS[:-1]  # all but the newer hint
+    assert HEAD_SLOTS[-1] == "target"
     assert _head_slots(OmegaConf.create({"state_slots": ["goal", "collision"]})) == ("collision", "goal")
 
 
@@ -460,34 +391,6 @@ def test_the_ground_truth_direction_diagnostic_shows_the_policy_the_label(tmp_pa
         assert np.array_equal(direction, one_hot) == gt and (tr.task.pred_episode == (not gt)).all()
 
 
-def test_head_replay_keeps_the_latest_earlier_samples_and_trains_the_head_on_them(tmp_path):
-    tr = trainer(tmp_path, "+ablation=head_replay", "train.head_replay=100", "train.eval_every=0",
-                 "train.bf16=false")
-    rows = lambda td: {bytes(r.numpy().tobytes()) for r in td["state"]}  # one sample per state row
-    first = tr.collect()
-    tr.advantages(first)
-    seen: list[set] = []
-    plain = tr._plain_head_loss
-    tr._plain_head_loss = lambda mb, shared: seen.append(rows(mb)) or plain(mb, shared)
-    tr.update(first)
-    assert len(seen) > 0 and len(tr.head_replay) == 100  # nothing replayed before a first rollout is stored
-    latest = first.exclude("next").reshape(-1)[-100:]
-    stored = tr.head_replay[:]
-    assert rows(stored) == rows(latest)  # the last 100 samples, observations with their labels
-    for key in ("coarse_map", "waypoint_bin", "target_seen"):
-        order = [next(i for i, r in enumerate(latest["state"]) if torch.equal(r, s)) for s in stored["state"][:5]]
-        assert torch.equal(stored[key][:5], latest[key][order]), key
-    second = tr.collect()
-    tr.advantages(second)
-    seen.clear()
-    tr.update(second)
-    current, earlier = rows(second.exclude("next").reshape(-1)), rows(latest)
-    assert len(seen) == 2 * tr.cfg.train.epochs * (second.numel() // tr.cfg.train.minibatch)
-    assert all(s <= current for s in seen[0::2]) and all(s <= earlier for s in seen[1::2])
-    with pytest.raises(ConfigError, match="train.head_replay must be >= 0"):
-        trainer(tmp_path / "bad", "train.head_replay=-1")
-
-
 @pytest.mark.parametrize("action", ["diffdrive_gaussian", "diffdrive_tanh"])
 def test_forward_only_maps_the_policy_action_onto_forward_speeds(action):
     from mosab.registry import get
@@ -539,15 +442,11 @@ def test_train_task_sets_the_training_episodes_and_every_evaluation_keeps_the_pr
             trainer(tmp_path / "bad", f"+train.task={{{key}:3}}")
 
 
-@pytest.mark.parametrize("override, inputs", [
-    ("model.mapped_direction=true", StateInputs(mapped_direction=True)),
-    ("model.direction_filter_s=1.5", StateInputs(direction_filter_s=1.5)),
-    ("model.history_frame=heading", StateInputs(history_frame="heading")),
-])
-def test_state_inputs_reach_training_the_periodic_evaluation_and_the_checkpoints_agent(tmp_path, override, inputs):
+def test_state_inputs_reach_training_the_periodic_evaluation_and_the_checkpoints_agent(tmp_path):
     from mosab.agents.learned import load_agent
 
-    tr = trainer(tmp_path, override, "train.eval_scenes=1", "train.eval_episodes_per_scene=1")
+    inputs = StateInputs(target_hint=True)
+    tr = trainer(tmp_path, "model.target_hint=true", "train.eval_scenes=1", "train.eval_episodes_per_scene=1")
     tr.periodic_eval()
     assert tr.task.inputs == inputs == tr._eval_task.inputs
     ev = config("checkpoint=" + str(checkpoint.save(tr, {})))
@@ -557,70 +456,45 @@ def test_state_inputs_reach_training_the_periodic_evaluation_and_the_checkpoints
     assert trainer(tmp_path / "off").task.inputs == StateInputs()  # the default: the paper's inputs
 
 
-def test_eval_mapped_direction_turns_the_mapped_bearing_on_for_any_checkpoint(tmp_path):
+@pytest.mark.parametrize("key, value, loads", [
+    ("model.history_frame", "made", True), ("train.head_mirror", False, True), ("task.gt_kappa", None, True),
+    ("model.history_frame", "heading", False), ("model.critic_privileged", True, False), ("task.gt_kappa", 3.0, False),
+])
+def test_a_checkpoint_holding_a_removed_switch_loads_only_at_its_old_default(tmp_path, key, value, loads):
+    from omegaconf import OmegaConf
+
+    from mosab.agents import checkpoint_io
     from mosab.agents.learned import load_agent
 
-    tr = trainer(tmp_path, "model.history_frame=heading")
-    ev = config("checkpoint=" + str(checkpoint.save(tr, {})), "eval.mapped_direction=true")
-    load_agent(ev, tr.task).reset(tr.task, np.arange(tr.task.num_envs))
-    assert tr.task.inputs == StateInputs(mapped_direction=True, history_frame="heading")  # the rest: the checkpoint's
+    tr = trainer(tmp_path)
+    st = checkpoint_io.load(checkpoint.save(tr, {}))
+    old = OmegaConf.create(st["config"])
+    OmegaConf.update(old, key, value, force_add=True)
+    path = tmp_path / "old.pt"
+    torch.save({**st, "config": OmegaConf.to_yaml(old)}, path)
+    ev = config(f"checkpoint={path}")
+    if loads:
+        agent = load_agent(ev, tr.task)  # read as if the key were not there
+        assert OmegaConf.select(checkpoint_io.config(checkpoint_io.load(path)), key, default="gone") == "gone"
+        assert agent.act(tr.task, tr.task.observe())[0].shape == (tr.task.num_envs, 2)
+    else:
+        shown = str(value).lower() if isinstance(value, bool) else value
+        message = f"checkpoint '{path}' was trained with {key}={shown}, a switch removed on 2026-12-21 (see docs/"
+        with pytest.raises(ConfigError, match=re.escape(message)) as err:
+            load_agent(ev, tr.task)
+        assert "\n" not in str(err.value)
 
 
-@pytest.mark.parametrize("override, message", [
-    ("model.direction_filter_s=-1", "model.direction_filter_s must be >= 0"),
-    ("model.history_frame=north", "model.history_frame must be one of made, heading"),
-])
-def test_a_bad_state_input_is_a_one_line_config_error(tmp_path, override, message):
-    with pytest.raises(ConfigError, match=message):
-        trainer(tmp_path, override)
+def test_removed_keys_can_be_dropped_keeping_those_that_changed():
+    from mosab import removed
 
-
-def test_finished_episodes_release_a_sample_once_a_done_closes_its_episode():
-    from tensordict import TensorDict
-
-    from mosab.train.finished import FinishedEpisodes
-
-    def rollout(first: int, done: list[list[int]]):
-        ids = torch.arange(first, first + 6).reshape(2, 3)  # env 0: ids first..first+2, env 1: the next three
-        return TensorDict({"id": ids}, batch_size=[2, 3]), torch.tensor(done, dtype=torch.bool)
-
-    held = FinishedEpisodes(max_rollouts=3)
-    out = held.add(*rollout(0, [[0, 1, 0], [0, 0, 0]]))
-    assert sorted(out["id"].tolist()) == [0, 1] and len(held) == 4  # env 0's episode ended at its step 1
-    out = held.add(*rollout(10, [[0, 0, 1], [1, 0, 0]]))
-    assert sorted(out["id"].tolist()) == [2, 3, 4, 5, 10, 11, 12, 13] and len(held) == 2
-    assert held.add(*rollout(20, [[0, 0, 0], [0, 0, 0]])) is None and len(held) == 8
-    assert len(held.samples) == 2  # the first rollout has no sample left waiting: it is gone
-    short = FinishedEpisodes(max_rollouts=1)  # one rollout is held between adds: a longer episode loses its start
-    short.add(*rollout(0, [[0, 0, 0], [0, 0, 0]]))
-    out = short.add(*rollout(10, [[1, 0, 0], [0, 0, 0]]))
-    assert sorted(out["id"].tolist()) == [0, 1, 2, 10] and short.dropped == 3 and len(short) == 5
-
-
-def test_head_finished_trains_the_head_only_on_episodes_that_have_ended(tmp_path):
-    tr = trainer(tmp_path, "+ablation=head_finished", "train.eval_every=0", "train.bf16=false", "task.max_steps=40")
-    rows = lambda td: {bytes(r.numpy().tobytes()) for r in td["state"]}  # one sample per state row
-    seen: list[set] = []
-    plain = tr._plain_head_loss
-    tr._plain_head_loss = lambda mb, shared: seen.append(rows(mb)) or plain(mb, shared)
-    ended: set = set()  # the state rows of every sample whose episode has ended before this update
-    obs, dones = [], []
-    for _ in range(4):
-        batch = tr.collect()
-        tr.advantages(batch)
-        seen.clear()
-        tr.update(batch)
-        assert all(s <= ended for s in seen)  # nothing of an episode still running, nothing of this rollout
-        assert bool(seen) == (len(ended) > 0)
-        obs.append(batch.exclude("next"))
-        dones.append(batch["next", "done"].squeeze(-1))
-        closed = torch.cat(dones, 1).flip(1).cummax(1).values.flip(1)  # a done at or after the sample
-        ended = rows(torch.cat(obs, 1)[closed])
-    assert len(tr.head_replay) > 0 and tr.head_finished.dropped == 0
-    with pytest.raises(ConfigError, match="set train.head_replay > 0"):
-        trainer(tmp_path / "bad", "train.head_labels=finished")
-    with pytest.raises(ConfigError, match="train.head_labels must be rollout or finished"):
-        trainer(tmp_path / "bad2", "train.head_labels=all")
+    tree = {"model": {"history_frame": "heading", "hidden": 64, "head": {"encoder": "shared", "weight": 0.1}},
+            "train": {"head_replay": 0}}
+    assert removed.changed(tree) == {"model.history_frame": "heading"}
+    assert removed.drop(tree) == {"model": {"hidden": 64, "head": {"weight": 0.1}}, "train": {}}
+    assert removed.drop(tree, keep_changed=True) == {"model": {"history_frame": "heading", "hidden": 64,
+                                                               "head": {"weight": 0.1}}, "train": {}}
+    assert tree["model"]["head"] == {"encoder": "shared", "weight": 0.1}  # the input is left as it was
 
 
 def test_bf16_auto_follows_the_hardware_and_bad_values_name_the_key(tmp_path, monkeypatch):

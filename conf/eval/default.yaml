@@ -5,12 +5,11 @@ seed: 1000               # seeds the fixed episode sets (independent of `seed`)
 num_envs: null           # envs stepped together; null = world.num_envs
 # A run folder's checkpoint: latest, or best (the one the periodic evaluation scored highest;
 # on the CPU preset its 24 episodes cannot tell checkpoints apart, and over 8 runs best.pt
-# scored 21.5% unseen against the latest's 27.1%: see docs/learning.md)
+# scored 21.5% unseen against the latest's 27.1%: see docs/experiments.md)
 pick: latest
 stochastic: false        # learned agents: sample actions instead of the mean
 bf16: auto               # learned agents: auto = the checkpoint's train.bf16 where the hardware computes bf16, float32 elsewhere | true | false
 ground_truth_direction: false  # learned agents: a diagnostic, not the protocol: show the policy the true direction (a perfect predictor)
-mapped_direction: false  # learned agents: a diagnostic for a checkpoint trained without model.mapped_direction: its direction input as if trained with it
 # Deployment knobs of the paper's real-robot test (action_scale 0.55, inflate_m
 # 0.05, temperature 0.1).  Simulation evaluation keeps them neutral:
 action_scale: 1.0        # every agent's actions are multiplied by this

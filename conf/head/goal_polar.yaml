@@ -4,7 +4,6 @@ name: goal_polar
 weight: 0.1
 temperature: 1.0
 hidden: [256, 128]
-encoder: shared      # shared: the policy's map encoder | own: a copy of its architecture trained by the prediction loss alone
 kappa: 4.0           # concentration of the bin distribution made from the predicted angle
 # state slots the head reads (mosab.task.state): not the direction input, and by default
 # not prev_action, through which the head would decode the ground truth from the behaviour

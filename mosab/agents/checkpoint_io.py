@@ -76,9 +76,12 @@ def of(cfg) -> Path:
     return resolve(cfg.checkpoint, prefer=str(OmegaConf.select(cfg, "eval.pick", default="latest")))
 
 
-def config(st: dict):
-    """The resolved config the checkpoint's run was trained with."""
-    return OmegaConf.create(st["config"])
+def config(st: dict, source: str = "the checkpoint"):
+    """The resolved config the checkpoint's run was trained with, without the keys of removed
+    switches (:mod:`mosab.removed`; ``source`` names the checkpoint where one is not at its old default)."""
+    from mosab import removed
+
+    return removed.check(OmegaConf.create(st["config"]), source)
 
 
 def check_model(modules: torch.nn.Module, st: dict) -> None:
@@ -118,8 +121,7 @@ def write_init(path: str | Path, model: SearchModel, meta: dict, actor: bool = F
     cloning), as a ``model.init`` file."""
     from mosab import io
 
-    encoder = model.head_encoder if model.head_encoder is not None else model.encoder  # the head's
-    st = {"encoder": encoder.state_dict(), "head": model.head.state_dict(), "meta": dict(meta)}
+    st = {"encoder": model.encoder.state_dict(), "head": model.head.state_dict(), "meta": dict(meta)}
     if actor:
         st["actor"] = model.actor.state_dict()
     return io.atomic_write(Path(path), lambda p: torch.save(st, p))
@@ -138,8 +140,6 @@ def load_init(model: SearchModel, path: str | Path) -> dict:
         raise ConfigError(f"model.init {str(path)!r}: needs an encoder and a head (a file of bench.predictor.save) "
                           f"and a model with a prediction head")
     targets = [("encoder", model.encoder), ("head", model.head)]
-    if model.head_encoder is not None:  # the pre-train starts both encoders
-        targets.append(("encoder", model.head_encoder))
     if "actor" in st:  # behaviour cloning (bench.predictor.actor_weight)
         targets.append(("actor", model.actor))
     for name, module in targets:

@@ -3,8 +3,6 @@ deterministic actions by default, with the deployment knobs of the paper's
 real-robot test (action scale, softmax temperature)."""
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import torch
 from omegaconf import OmegaConf
@@ -26,7 +24,8 @@ ADOPTED_KEYS = ("model", "obs", "task.num_categories", "task.history", "world.ge
 def with_checkpoint_settings(cfg):
     """``cfg`` with its checkpoint's :data:`ADOPTED_KEYS`, so that ``mosab eval
     checkpoint=<x>`` needs no preset; the scenes, episodes and eval keys stay the caller's."""
-    ck_cfg = checkpoint_io.config(checkpoint_io.load(checkpoint_io.of(cfg)))
+    path = checkpoint_io.of(cfg)
+    ck_cfg = checkpoint_io.config(checkpoint_io.load(path), f"checkpoint {str(path)!r}")
     clash = [k for k in _command_line_keys() if k.startswith(tuple(f"{a}." for a in ADOPTED_KEYS) + ADOPTED_KEYS)
              and OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)]
     if clash:
@@ -83,7 +82,7 @@ class LearnedAgent:
         action = m.action.to_env(td[POLICY_ACTION]).clamp(-1, 1).cpu().numpy()
         pred = None
         if m.head is not None:
-            out = m.head(m.head_input(m.head_feat(td), td["state"])).float()
+            out = m.head(m.head_input(td["map_feat"], td["state"])).float()
             pred = m.head.distribution(out, self.temperature).cpu().numpy()
         return action.astype(np.float64), pred
 
@@ -124,8 +123,9 @@ def _command_line_keys() -> list[str]:
 def load_agent(cfg, task) -> LearnedAgent:
     """The agent of ``cfg.checkpoint`` (a run folder or a file), built with the
     checkpoint's own model config; the evaluation's obs/task must match it."""
-    st = checkpoint_io.load(checkpoint_io.of(cfg))
-    ck_cfg = checkpoint_io.config(st)
+    path = checkpoint_io.of(cfg)
+    st = checkpoint_io.load(path)
+    ck_cfg = checkpoint_io.config(st, f"checkpoint {str(path)!r}")
     diff = [k for k in ARCH_KEYS if OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)
             and not (k == "model" and cfg.get("model") is None)]
     diff = [k for k in diff if k != "model"]  # the model comes from the checkpoint itself
@@ -134,11 +134,8 @@ def load_agent(cfg, task) -> LearnedAgent:
     model = checkpoint_io.load_model(st, task)
     ev = cfg.eval
     device = next(model.encoder.parameters()).device
-    inputs = StateInputs.of(ck_cfg.model)
-    if ev.get("mapped_direction", False):  # a diagnostic on any checkpoint: the mapped bearing once there is one
-        inputs = replace(inputs, mapped_direction=True)
     return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
                         temperature=float(ev.get("temperature", 1.0)) * float(ck_cfg.model.head.temperature),
                         bf16=eval_bf16(ev.get("bf16", "auto"), ck_cfg.train.bf16, device), inflate_m=float(ev.get("inflate_m", 0.0)),
                         ground_truth_direction=bool(ev.get("ground_truth_direction", False)),
-                        inputs=inputs)
+                        inputs=StateInputs.of(ck_cfg.model))

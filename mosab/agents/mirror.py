@@ -48,7 +48,7 @@ def mirror_state(state: torch.Tensor, num_bins: int, history: int, num_categorie
 def _permute_bins(state: torch.Tensor, perm: torch.Tensor, num_bins: int, history: int,
                   num_categories: int) -> torch.Tensor:
     """A copy of the state vectors [N, D] with every per-bin slot permuted by ``perm``: the
-    direction input, each past prediction and the 0-2 hint slots that end the vector."""
+    direction input, each past prediction and the target slot where the vector ends in one."""
     sl = slots(num_bins, history, num_categories)
     base = state_dim(num_bins, history, num_categories)
     out = state.clone()

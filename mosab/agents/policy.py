@@ -72,28 +72,17 @@ class SearchModel:
     action: object  # the action parametrisation (to_env)
     head_index: torch.Tensor  # state columns the head may read
     num_bins: int
-    head_encoder: TensorDictModule | None = None  # coarse_map, fine_map -> head_feat (model.head.encoder=own)
 
     def modules(self) -> nn.ModuleDict:
         mods = {"encoder": self.encoder, "actor": self.actor, "critic": self.critic}
         if self.head is not None:
             mods["head"] = self.head
-        if self.head_encoder is not None:
-            mods["head_encoder"] = self.head_encoder
         return nn.ModuleDict(mods)
 
     def encode(self, td) -> None:
-        """Write ``map_feat`` (and, with its own encoder, the head's ``head_feat``) into
-        ``td``, computed in the caller's autocast, stored as float32."""
+        """Write ``map_feat`` into ``td``, computed in the caller's autocast, stored as float32."""
         self.encoder(td)
         td["map_feat"] = td["map_feat"].float()
-        if self.head_encoder is not None:
-            self.head_encoder(td)
-            td["head_feat"] = td["head_feat"].float()
-
-    def head_feat(self, td) -> torch.Tensor:
-        """The map features the head reads: its own encoder's, else the shared ones."""
-        return td["map_feat"] if self.head_encoder is None else td["head_feat"]
 
     def head_input(self, map_feat: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         return torch.cat([map_feat, state[:, self.head_index]], -1)
@@ -112,39 +101,26 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     state_dim = state_dim_of(sl)
     head_cls = get("head", m.head.name)
     head_slots = _head_slots(m.head)
-    for hint in ("frontier", "target"):
-        if hint in head_slots and hint not in sl:
-            raise ConfigError(f"model.head.state_slots names {hint}, which the state has only with model.{hint}_hint=true")
+    if "target" in head_slots and "target" not in sl:
+        raise ConfigError("model.head.state_slots names target, which the state has only with model.target_hint=true")
     head_index = torch.cat([torch.arange(sl[k].start, sl[k].stop) for k in head_slots])
     head = head_cls(in_dim=map_encoder.out_dim + len(head_index), num_bins=num_bins,
-                    **{k: v for k, v in m.head.items()
-                       if k not in ("name", "weight", "temperature", "state_slots", "encoder")})
-    head_encoder = None
-    which = str(m.head.get("encoder", "shared"))
-    if which not in ("shared", "own"):
-        raise ConfigError(f"model.head.encoder must be 'shared' or 'own', got {which!r}")
-    if which == "own" and head is not None:  # same architecture, trained by the prediction loss alone
-        head_encoder = TensorDictModule(MapEncoder(_encoder(enc_cfg.coarse, obs["coarse_map"].shape[-1], 256),
-                                                   _encoder(enc_cfg.fine, obs["fine_map"].shape[-1], 128)),
-                                        ["coarse_map", "fine_map"], ["head_feat"])
+                    **{k: v for k, v in m.head.items() if k not in ("name", "weight", "temperature", "state_slots")})
     direction = sl["direction"] if head is None else None
-    body = lambda extra=0: FusionBody(map_encoder.out_dim, state_dim + extra, direction, m.hidden, m.fusion,
-                                      m.map_proj)
+    body = lambda: FusionBody(map_encoder.out_dim, state_dim, direction, m.hidden, m.fusion, m.map_proj)
     action = get("action", m.action.name)(**{k: v for k, v in m.action.items() if k != "name"})
     actor = action.actor(TensorDictModule(body(), ["map_feat", "state"], ["actor_hidden"]), m.hidden)
-    privileged = obs["privileged"].shape[-1] if bool(m.get("critic_privileged", False)) else 0
-    critic = ValueOperator(_Critic(body(privileged), m.hidden, bool(m.get("critic_map_grad", True))),
-                           in_keys=["map_feat", "state"] + (["privileged"] if privileged else []))
+    critic = ValueOperator(_Critic(body(), m.hidden), in_keys=["map_feat", "state"])
     _init(actor, critic)
     action.init_actor(actor)
     encoder = TensorDictModule(map_encoder, ["coarse_map", "fine_map"], ["map_feat"])
-    return SearchModel(encoder, actor, critic, head, action, head_index, num_bins, head_encoder)
+    return SearchModel(encoder, actor, critic, head, action, head_index, num_bins)
 
 
 def _head_slots(head_cfg) -> tuple[str, ...]:
     """The state slots the head reads.  A config without ``state_slots`` (a checkpoint
     from before the knob) meant all of :data:`HEAD_SLOTS`."""
-    names = tuple(head_cfg.get("state_slots", [n for n in HEAD_SLOTS if n not in ("frontier", "target")]))  # later
+    names = tuple(head_cfg.get("state_slots", [n for n in HEAD_SLOTS if n != "target"]))  # a later slot
     bad = [n for n in names if n not in HEAD_SLOTS]
     if bad:
         raise ConfigError(f"model.head.state_slots: {', '.join(map(repr, bad))} not allowed; the head may read "
@@ -153,21 +129,14 @@ def _head_slots(head_cfg) -> tuple[str, ...]:
 
 
 class _Critic(nn.Module):
-    """The value head.  With ``map_grad=False`` it reads the map features detached, so
-    the value loss does not shape the shared encoder (at init its gradient there was
-    30-65x the prediction loss's); the encoder then learns from the actor and the head.
-    Given ``privileged`` (its in_keys name it) its state also holds the task's ground truth
-    (:meth:`mosab.task.core.SearchTask.privileged`): an asymmetric critic (Pinto et al.,
-    2018). The policy never acts on it, and evaluations never compute it."""
+    """The value head: the fusion body, then one linear unit."""
 
-    def __init__(self, body: FusionBody, hidden: int, map_grad: bool = True):
+    def __init__(self, body: FusionBody, hidden: int):
         super().__init__()
-        self.body, self.value, self.map_grad = body, nn.Linear(hidden, 1), map_grad
+        self.body, self.value = body, nn.Linear(hidden, 1)
 
-    def forward(self, map_feat, state, privileged=None):
-        if privileged is not None:
-            state = torch.cat([state, privileged.to(state.dtype)], -1)
-        return self.value(self.body(map_feat if self.map_grad else map_feat.detach(), state))
+    def forward(self, map_feat, state):
+        return self.value(self.body(map_feat, state))
 
 
 def _encoder(cfg, size_px: int, out_dim: int) -> nn.Module | None:

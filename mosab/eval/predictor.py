@@ -9,8 +9,7 @@ policy's own rollouts (whose states differ from run to run):
    crops, the state, the label, whether the target is on the map, the episode kind;
    with ``relabel=<run>`` the training data also holds that learned agent's own states,
    the behaviour's commands as their labels (DAgger, Ross et al., 2011: a clone learns
-   what the behaviour would do where the clone itself drives, e.g. at walls;
-   ``relabel_turns`` also clones the turns in place of that part);
+   what the behaviour would do where the clone itself drives, e.g. at walls);
 2. train and score on the unseen (test) apartments:
 
    - **A** the configured encoder + head from scratch, supervised;
@@ -78,9 +77,8 @@ class Dataset:
         return Dataset(**{f.name: np.concatenate([getattr(self, f.name), getattr(other, f.name)]) for f in fields(self)})
 
 
-def _behaviour(cfg, task, name: str, seed: int, scan: bool = True):
-    """The agent that drives the rollouts; ``scan=False`` drops an opening scan (SGoLAM's
-    turn on the clock, which as a labeller of another agent's states says nothing of them)."""
+def _behaviour(cfg, task, name: str, seed: int):
+    """The agent that drives the rollouts."""
     from mosab import registry
 
     if name == "checkpoint":
@@ -91,8 +89,6 @@ def _behaviour(cfg, task, name: str, seed: int, scan: bool = True):
         return load_agent(cfg, task)
     params = OmegaConf.to_container(OmegaConf.load(resources.files("mosab.conf") / "agent" / f"{name}.yaml"))
     params.pop("name")
-    if not scan and "initial_scan" in params:
-        params["initial_scan"] = False
     return registry.get("agent", name)(task, seed=seed, **params)
 
 
@@ -117,8 +113,6 @@ def collect(cfg, split: str, steps: int, stride: int, seed: int, driver: str | N
                checkpoint=ev.get("checkpoint") if by_checkpoint else None, model=ev.model if by_checkpoint else None)
     if driver is not None:
         key.update(driver=_checkpoint_file(driver))
-        if p.get("relabel_turns"):
-            key.update(labeller_scan=False)
     digest = hashlib.sha1(json.dumps(OmegaConf.to_container(OmegaConf.create(key)), sort_keys=True,
                                      default=str).encode()).hexdigest()[:16]
     path = Path(str(p.cache)) / f"{split}-{digest}.npz"
@@ -144,7 +138,7 @@ def _rollouts(ev, steps: int, stride: int, seed: int, driver: str | None = None)
 
     p = ev.bench.predictor
     task = build_task(ev, seed=seed)
-    agent = _behaviour(ev, task, str(p.behaviour), seed, scan=driver is None or not p.get("relabel_turns"))
+    agent = _behaviour(ev, task, str(p.behaviour), seed)
     if driver is not None:
         with open_dict(ev):
             ev.checkpoint = str(driver)
@@ -187,9 +181,9 @@ def _rollouts(ev, steps: int, stride: int, seed: int, driver: str | None = None)
 
 def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
     """``data`` with each sample's state laid out for ``model_cfg``: where that model's state
-    ends in hint slots (``model.frontier_hint``, ``model.target_hint``) and the behaviour's
-    did not, they are appended, read off each sample's coarse crop as the task reads it."""
-    from mosab.mapping.frontier import FRONTIER_SLOT, target_path_closeness
+    ends in the target slot (``model.target_hint``) and the behaviour's did not, it is
+    appended, read off each sample's coarse crop as the task reads it."""
+    from mosab.mapping.frontier import target_path_closeness
     from mosab.task.core import StateInputs
     from mosab.task.state import state_dim, state_dim_of
 
@@ -200,15 +194,13 @@ def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
         return data
     if data.state.shape[1] != state_dim(nb, hist, cats):
         raise ConfigError(f"the cached dataset's states have {data.state.shape[1]} values, the model's {want}: "
-                          "roll the dataset again with the model's hints off (a new bench.predictor.cache)")
-    closeness = [f for on, f in ((inputs.frontier_hint, FRONTIER_SLOT[inputs.frontier_metric]),
-                                 (inputs.target_hint, target_path_closeness)) if on]
+                          "roll the dataset again with model.target_hint=false (a new bench.predictor.cache)")
     return Dataset(**{**{f.name: getattr(data, f.name) for f in fields(data)},
-                      "state": np.concatenate([data.state, *(crop_slot(data, cfg, f) for f in closeness)], 1)})
+                      "state": np.concatenate([data.state, crop_slot(data, cfg, target_path_closeness)], 1)})
 
 
 def crop_slot(data: Dataset, cfg, closeness) -> np.ndarray:
-    """float32 [M, B]: a hint slot (``closeness``, from :mod:`mosab.mapping.frontier`) read off
+    """float32 [M, B]: a per-bin slot (``closeness``, e.g. :func:`mosab.mapping.frontier.target_path_closeness`) read off
     each sample's coarse crop as the task reads it."""
     from mosab.mapping.palette import Palette
 
@@ -236,9 +228,7 @@ class _Net(torch.nn.Module):
     def __init__(self, model, bf16: bool = False):
         super().__init__()
         self.bf16 = bf16  # autocast where the hardware computes bf16 (train.bf16; emulated it is ~13x slower)
-        enc = model.head_encoder if model.head_encoder is not None else model.encoder  # what the head reads
-        self.encoder, self.head = enc.module, model.head
-        self.actor = model.actor if model.head_encoder is None else None
+        self.encoder, self.head, self.actor = model.encoder.module, model.head, model.actor
         self.action = model.action
         self.register_buffer("head_index", model.head_index, persistent=False)
 
@@ -324,20 +314,12 @@ def action_scores(pred: np.ndarray, data: Dataset, prefix: str) -> dict:
                                           4) if turning.any() else float("nan")}
 
 
-def _cloned(command: torch.Tensor, min_linear: float, turns: bool = False) -> torch.Tensor:
-    """Which behaviour commands the actor clones: all of them at ``min_linear`` 0 (reversing
-    ones too), else those with a linear command of at least ``min_linear`` or, with
-    ``turns``, of at least 0 (turns in place too; never reversing)."""
+def clone_mask(data: Dataset, min_linear: float) -> np.ndarray:
+    """bool [M]: the samples whose commands the actor clones: all of them at ``min_linear`` 0
+    (reversing ones too), else those with a linear command of at least ``min_linear``."""
     if min_linear <= 0:
-        return torch.ones(len(command), dtype=torch.bool)
-    return command[:, 0] >= (0.0 if turns else min_linear)
-
-
-def clone_mask(parts: list[Dataset], min_linear: float, relabel_turns: bool = False) -> np.ndarray:
-    """bool [M]: the samples of the training parts (the behaviour's own, then the relabelled
-    one, as ``run`` lays them out) whose commands the actor clones (:func:`_cloned`)."""
-    return torch.cat([_cloned(torch.from_numpy(d.action), min_linear, turns=relabel_turns and i > 0)
-                      for i, d in enumerate(parts)]).numpy()
+        return np.ones(len(data), bool)
+    return data.action[:, 0] >= min_linear
 
 
 def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, params=None, augment: str = "none",
@@ -348,7 +330,7 @@ def train_supervised(net, data: Dataset, epochs: int, lr: float, seed: int, para
     ``dims=(num_bins, history, num_categories)``).  With ``actor_weight`` > 0 the actor's mean
     action also fits the behaviour's (behaviour cloning: squared error in the policy's action
     space, that weight), on the samples ``cloned`` marks (bool [M], default all; see
-    :func:`_cloned`) that no quarter turn changed."""
+    :func:`clone_mask`) that no quarter turn changed."""
     from mosab.agents import mirror as mir
 
     gen = torch.Generator().manual_seed(seed)
@@ -414,13 +396,6 @@ def run(cfg) -> dict:
     if relabel is not None and str(p.behaviour) not in ("sgolam", "oracle"):
         raise ConfigError(f"bench.predictor.relabel labels a checkpoint's states with the behaviour's commands: use "
                           f"behaviour=sgolam or oracle, got {p.behaviour}")
-    relabel_turns = bool(p.get("relabel_turns", False))
-    if relabel_turns and (relabel is None or actor_weight <= 0 or actor_min_linear <= 0):
-        raise ConfigError("bench.predictor.relabel_turns clones the relabelled turns in place that actor_min_linear "
-                          "leaves out: needs relabel=<run>, actor_weight > 0 and actor_min_linear > 0")
-    if actor_weight > 0 and str(cfg.model.head.get("encoder", "shared")) != "shared":
-        raise ConfigError("bench.predictor.actor_weight trains the actor on the head's encoder: needs "
-                          "model.head.encoder=shared")
     if cfg.model.head.name != "waypoint_bins":
         raise ConfigError(f"bench predictor scores the 12-bin label: needs head=waypoint_bins, got {cfg.model.head.name}")
     set_threads(int(cfg.train.threads))
@@ -452,7 +427,7 @@ def run(cfg) -> dict:
                  "relabel": None if relabel is None else str(relabel),
                  "relabel_env_steps": relabel_steps * int(cfg.world.num_envs),
                  "augment": str(p.get("augment", "none")), "actor_weight": actor_weight,
-                 "actor_min_linear": actor_min_linear, "relabel_turns": relabel_turns,
+                 "actor_min_linear": actor_min_linear,
                  "train_scenes": int(p.train_scenes if p.get("train_scenes") is not None else cfg.scenes.num_scenes),
                  "torch_threads": int(cfg.train.threads)}  # "threads" (bench.threads) are the rollouts' numba threads
 
@@ -480,7 +455,7 @@ def run(cfg) -> dict:
         constant = torch.from_numpy(np.flatnonzero(train.state.std(0) < 1e-6))  # e.g. SGoLAM's empty predictions
         next(m for m in model.actor.modules() if isinstance(m, FusionBody)).silence_state(constant)
         out["A_actor_silenced_inputs"] = len(constant)
-    cloned = clone_mask(train_parts, actor_min_linear, relabel_turns)
+    cloned = clone_mask(train, actor_min_linear)
     if actor_weight > 0:
         out["A_actor_samples_frac"] = round(float(cloned.mean()), 4)
     train_supervised(net, train, epochs, float(p.lr), seed, augment=augment, dims=dims, actor_weight=actor_weight,
@@ -491,8 +466,7 @@ def run(cfg) -> dict:
         write_init(p.save, model, {"behaviour": str(p.behaviour), "budget": str(p.budget), "epochs": epochs,
                                    "pretrain_env_steps": out["train_env_steps"], "label": out["label"],
                                    "action_noise": float(p.action_noise), "actor_weight": actor_weight,
-                                   "actor_min_linear": actor_min_linear, "relabel": out["relabel"],
-                                   "relabel_turns": relabel_turns},
+                                   "actor_min_linear": actor_min_linear, "relabel": out["relabel"]},
                    actor=actor_weight > 0)
         out["saved"] = str(p.save)
     if actor_weight > 0:
@@ -514,8 +488,9 @@ def run(cfg) -> dict:
     if cfg.get("checkpoint") is not None:
         from mosab.agents import checkpoint_io
 
-        st = checkpoint_io.load(checkpoint_io.of(cfg))
-        ck_cfg = checkpoint_io.config(st)
+        path = checkpoint_io.of(cfg)
+        st = checkpoint_io.load(path)
+        ck_cfg = checkpoint_io.config(st, f"checkpoint {str(path)!r}")
         train, test = laid_out(ck_cfg.model)
         ck = _new_model(ck_cfg, train, num_bins, hist, cats)
         ck.modules().load_state_dict(st["model"])

@@ -1,29 +1,17 @@
-"""How close the map's frontier comes in each direction, read off a heading-up crop.
+"""How close a still-wanted target the map shows comes in each direction, along free
+space, read off a heading-up crop (the target slot, ``model.target_hint``).
 
-A frontier pixel is an unexplored pixel next to (4-neighbourhood) one the robot
-could stand on: free space, its own trace or a doorway. Per direction bin (bin 0
-straight ahead, counter-clockwise, as the direction input) the feature is
-``exp(-d / scale_m)`` of the closest frontier pixel in that bin, 0 where the crop
-shows none. It is what a frontier explorer (SGoLAM) plans towards, made explicit
-for a policy that otherwise has to learn it from pixels (``model.frontier_hint``).
-Only the crop is read, so it needs nothing the agent has not mapped.
-
-Two metrics (``model.frontier_metric``):
-
-- ``line`` (:func:`frontier_closeness`): d is the straight-line distance and the
-  bin the pixel's bearing, whether or not a wall stands in between;
-- ``path`` (:func:`frontier_path_closeness`): d is the length of the shortest
-  8-connected path over standable pixels of the crop (a diagonal step
-  counts sqrt 2), and the bin the direction
-  in which that path leaves the robot's disc (radius :data:`INNER_RADIUS_M`): per
-  bin, how far the nearest frontier is when the robot sets off that way. A
-  frontier behind a wall lights the bin of the doorway, not the wall's.
-
-The same path reading of still-wanted targets (:func:`target_path_closeness`,
-``model.target_hint``): per bin, how far along free space the nearest pixel of a
-wanted target's colour is. The map colours only still-wanted targets so, and the
-task's found rule needs the robot near the target, so this is the way to a target
-the map already shows: what SGoLAM plans along once it has seen one.
+Per direction bin (bin 0 straight ahead, counter-clockwise, as the direction
+input) the feature is ``exp(-d / scale_m)``, d the length of the shortest
+8-connected path over pixels the robot could stand on (free space, its own trace,
+doorways; a diagonal step counts sqrt 2) to a pixel 4-adjacent to one of a wanted
+target's colour, binned by the direction in which that path leaves the robot's
+disc (radius :data:`INNER_RADIUS_M`); 0 where the crop shows none. The map colours
+only still-wanted targets so, and the task's found rule needs the robot near the
+target, so this is the way to a target the map already shows: what a frontier
+explorer (SGoLAM) plans along once it has seen one. A target behind a wall lights
+the bin of the doorway, not the wall's. Only the crop is read, so it needs nothing
+the agent has not mapped.
 """
 from __future__ import annotations
 
@@ -37,54 +25,16 @@ from mosab.mapping.palette import Palette
 from mosab.sim.geodesic import angle_bin
 
 #: pixels closer than this to the robot are left out: the robot disc and the prediction
-#: marks are drawn there (crops.MARK_RADIUS_M = 0.5 m, plus a pixel), and a frontier that close says no direction
+#: marks are drawn there (crops.MARK_RADIUS_M = 0.5 m, plus a pixel), and a target that close says no direction
 INNER_RADIUS_M = 0.8
 #: the closeness exp(-d / SCALE_M): 0.72 at 1 m, 0.1 at the coarse crop's edge (7.4 m)
 SCALE_M = 3.0
 
 
-@lru_cache(maxsize=16)
-def _geometry(size: int, extent_m: float, num_bins: int, scale_m: float):
-    """Pixel order sorted by bin, the start of each bin's run, and each sorted pixel's
-    closeness (0 inside :data:`INNER_RADIUS_M`)."""
-    pixel_m = extent_m / size
-    centre = (0.5 * size - np.arange(size) - 0.5) * pixel_m  # ahead of / left of the robot
-    ahead, left = np.meshgrid(centre, centre, indexing="ij")  # row i: ahead, column j: left
-    dist = np.hypot(ahead, left).ravel()
-    bins = angle_bin(np.arctan2(left, ahead).ravel(), num_bins)
-    order = np.argsort(bins, kind="stable")
-    starts = np.searchsorted(bins[order], np.arange(num_bins))
-    if len(np.unique(bins)) < num_bins:
-        raise ValueError(f"a {size}-px crop is too small for {num_bins} frontier bins")
-    close = np.where(dist >= INNER_RADIUS_M, np.exp(-dist / scale_m), 0.0).astype(np.float32)[order]
-    for a in (order, starts, close):
-        a.setflags(write=False)
-    return order, starts, close
-
-
-def _standable_and_frontier(crops: np.ndarray, palette: Palette) -> tuple[np.ndarray, np.ndarray]:
-    """bool [N, S, S] each: pixels the robot could stand on, and frontier pixels."""
-    def is_(rgb) -> np.ndarray:
-        c = np.asarray(rgb, np.uint8)
-        return (crops[:, 0] == c[0]) & (crops[:, 1] == c[1]) & (crops[:, 2] == c[2])
-
-    standable = is_(palette.free) | is_(palette.trace) | is_(palette.door)
-    beside = np.zeros_like(standable)
-    beside[:, 1:] |= standable[:, :-1]
-    beside[:, :-1] |= standable[:, 1:]
-    beside[:, :, 1:] |= standable[:, :, :-1]
-    beside[:, :, :-1] |= standable[:, :, 1:]
-    return standable, is_(palette.unexplored) & beside
-
-
-def frontier_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num_bins: int,
-                       scale_m: float = SCALE_M) -> np.ndarray:
-    """float32 [N, B] from uint8 [N, 3, S, S] heading-up crops covering ``extent_m``: the
-    ``line`` metric (straight-line distance, the pixel's own bin)."""
-    n, _, size, _ = crops.shape
-    order, starts, close = _geometry(size, float(extent_m), int(num_bins), float(scale_m))
-    frontier = _standable_and_frontier(crops, palette)[1].reshape(n, -1)[:, order]
-    return np.maximum.reduceat(np.where(frontier, close, np.float32(0)), starts, axis=1)
+def _is(crops: np.ndarray, rgb) -> np.ndarray:
+    """bool [N, S, S]: the pixels of uint8 crops [N, 3, S, S] in colour ``rgb``."""
+    c = np.asarray(rgb, np.uint8)
+    return (crops[:, 0] == c[0]) & (crops[:, 1] == c[1]) & (crops[:, 2] == c[2])
 
 
 @lru_cache(maxsize=16)
@@ -105,36 +55,20 @@ def _disc_and_bins(size: int, extent_m: float, num_bins: int):
     return start, bins
 
 
-def frontier_path_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num_bins: int,
-                            scale_m: float = SCALE_M) -> np.ndarray:
-    """float32 [N, B] from uint8 [N, 3, S, S] heading-up crops covering ``extent_m``: the
-    ``path`` metric. The robot's disc is passable whatever is drawn there (the robot and the
-    prediction marks), and a frontier pixel inside it is left out, as in ``line``."""
-    standable, frontier = _standable_and_frontier(crops, palette)
-    return _path_closeness(standable, frontier, extent_m, num_bins, scale_m)
-
-
 def target_path_closeness(crops: np.ndarray, palette: Palette, extent_m: float, num_bins: int,
                           scale_m: float = SCALE_M) -> np.ndarray:
-    """float32 [N, B]: :func:`frontier_path_closeness` with the pixels of any still-wanted
-    target's colour in place of the frontier (0 in every bin where the crop shows none)."""
-    standable = _standable_and_frontier(crops, palette)[0]
+    """float32 [N, B] from uint8 [N, 3, S, S] heading-up crops covering ``extent_m`` (see the
+    module doc). The robot's disc is passable whatever is drawn there (the robot and the
+    prediction marks), and a target pixel inside it is left out."""
+    n, _, size, _ = crops.shape
+    standable = _is(crops, palette.free) | _is(crops, palette.trace) | _is(crops, palette.door)
     wanted = np.zeros_like(standable)
     for rgb in palette.targets:
-        c = np.asarray(rgb, np.uint8)
-        wanted |= (crops[:, 0] == c[0]) & (crops[:, 1] == c[1]) & (crops[:, 2] == c[2])
-    return _path_closeness(standable, wanted, extent_m, num_bins, scale_m)
-
-
-def _path_closeness(standable: np.ndarray, goal: np.ndarray, extent_m: float, num_bins: int,
-                    scale_m: float) -> np.ndarray:
-    """Per bin, exp(-d / scale_m) of the shortest path over ``standable`` pixels to a pixel
-    4-adjacent to it in ``goal`` (bool [N, S, S] each), goal pixels in the disc left out."""
-    n, size = standable.shape[0], standable.shape[1]
+        wanted |= _is(crops, rgb)
     start, bins = _disc_and_bins(size, float(extent_m), int(num_bins))
     inside = start >= 0
     length = np.full((n, num_bins), np.inf)
-    _nearest_goal_paths(standable | inside, goal & ~inside, start, bins, length)
+    _nearest_goal_paths(standable | inside, wanted & ~inside, start, bins, length)
     return np.exp(-length * (float(extent_m) / size) / float(scale_m)).astype(np.float32)  # 0 at inf
 
 
@@ -143,7 +77,7 @@ def _nearest_goal_paths(passable, goal, start, bins, length):
     """Dijkstra over ``passable`` pixels, 8-connected (a diagonal step costs sqrt 2), from
     the robot's disc (pixels with ``start`` >= 0: their distance from the robot, in pixels);
     every pixel out of the disc carries the bin of the pixel where its path left the disc.
-    length[n, b] (pixels): to the nearest goal pixel (a frontier or a target), a 4-neighbour of a path reached
+    length[n, b] (pixels): to the nearest goal pixel (a target's), a 4-neighbour of a path reached
     via bin b; left as it is (inf) where none is."""
     n, size = passable.shape[0], passable.shape[1]
     for e in range(n):
@@ -176,7 +110,3 @@ def _nearest_goal_paths(passable, goal, start, bins, length):
                         via[a, b] = leave
                         heapq.heappush(heap, (step, a * size + b))
 
-
-#: the frontier slot of each ``model.frontier_metric``
-FRONTIER_SLOT = {"line": frontier_closeness, "path": frontier_path_closeness}
-FRONTIER_METRICS = tuple(FRONTIER_SLOT)

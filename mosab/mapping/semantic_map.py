@@ -90,20 +90,17 @@ def _paint_disc(l0, l1, l2, prio, n, hn, wn, ox, oy, cell_m, x, y, radius, code,
 
 @batched_kernel
 def _integrate(l0, l1, l2, prio, paint, classes, h, w_, origin, cell_m, pose, cells, count, code_of_cls,
-               trace_radius, goal_xy, goal_radius, goal_active, goal_seen, target_category, wanted, seen, newly):
+               trace_radius, goal_xy, goal_radius, goal_active, goal_seen, target_category, wanted, seen):
     """One step of every env: ray cells, the trace disc, then the seen targets
-    (``seen`` accumulates).  ``paint`` = (TRACE, TARGET_0, FOUND) codes.
-    ``newly[n]``: the cells the rays turned from unexplored this step."""
+    (``seen`` accumulates).  ``paint`` = (TRACE, TARGET_0, FOUND) codes."""
     trace, target_0, found = paint[0], paint[1], paint[2]
     wmax = l0.shape[2]
     flat = l0.reshape(l0.shape[0], l0.shape[1] * wmax)
     for n in prange(l0.shape[0]):
-        newly[n] = 0
         for j in range(cells.shape[1]):
             for i in range(count[n, j]):
                 idx = cells[n, j, i]
                 if flat[n, idx] == 0:  # unexplored: becomes free, door, or (the hit cell) wall/furniture
-                    newly[n] += 1
                     r = idx // wmax
                     c = idx - r * wmax
                     _put(l0, l1, l2, prio, n, r, c, code_of_cls[classes[n, r, c]])
@@ -171,9 +168,8 @@ class SemanticMap:
             level[env_ids] = Code.UNEXPLORED
         self.seen[env_ids] = False
 
-    def integrate(self, world: World, scan: Scan, target_category: np.ndarray, wanted: np.ndarray) -> np.ndarray:
-        """Add this step's scan, trace and seen targets to every env's map; returns
-        the area (m², [N]) the scan explored this step.
+    def integrate(self, world: World, scan: Scan, target_category: np.ndarray, wanted: np.ndarray) -> None:
+        """Add this step's scan, trace and seen targets to every env's map.
 
         ``target_category`` int [N, G]: the category (0..5) of goal slot k, -1 =
         no target there (never painted, never seen).  ``wanted`` bool [N, G]:
@@ -183,12 +179,10 @@ class SemanticMap:
         cat = np.ascontiguousarray(target_category, np.int64)
         if cat.size and cat.max() >= NUM_TARGET_CATEGORIES:
             raise ValueError(f"target categories must be < {NUM_TARGET_CATEGORIES}, got {cat.max()}")
-        newly = np.empty(world.num_envs, np.int64)
         _integrate(*self.levels, priority, _PAINT, world.classes, world.h, world.w, world.origin, self.cell_m,
                    world.pose, scan.cells, scan.count, code_of_class, self.trace_radius_m, world.goal_xy,
                    world.goal_radius, world.goal_active, scan.goal_seen, cat, np.ascontiguousarray(wanted, np.bool_),
-                   self.seen, newly)
-        return newly * self.cell_m**2
+                   self.seen)
 
     def mark_found(self, world: World, env_ids, goal_idx) -> None:
         """Recolour found targets now (``integrate`` also does it from ``wanted``

@@ -20,17 +20,11 @@ class TaskConfig:
     reward_found: float = 10.0
     reward_time: float = -0.0025
     reward_distance_weight: float = 1.0  # times the decrease of geodesic distance to the closest target
-    #: "signed" (the paper): any decrease is rewarded and any increase penalised; "new_best": only
-    #: getting closer than ever before on this leg (since the start or the last find) is rewarded
-    reward_distance: str = "signed"
     reward_collision: float = -0.1  # per collision step (the paper's code used -0.15)
-    #: per m² the scan turns from unexplored (0: the paper, no exploration term; +ablation=explore_bonus)
-    reward_explore: float = 0.0
     max_collisions: int = 600  # more collision steps -> terminated (failure)
     max_steps: int = 3500  # truncated
     history: int = 16  # steps of prediction / pose / collision history in the state vector
-    direction_label: str = "waypoint"  # ground truth shown as the direction input: waypoint bin, or "goal" bearing bin
-    gt_kappa: float | None = None  # None: the ground truth as a one-hot; a number: softmax(kappa cos) over the bins
+    direction_label: str = "waypoint"  # ground truth shown as the direction input (one-hot): waypoint bin, or "goal" bearing bin
     placement_tries: int = 50
 
     def __post_init__(self) -> None:
@@ -49,9 +43,6 @@ class TaskConfig:
             (self.max_collisions >= 0 and self.max_steps >= 1, "max_collisions >= 0 and max_steps >= 1"),
             (self.history >= 1, "history must be >= 1"),
             (self.direction_label in ("waypoint", "goal"), "direction_label must be 'waypoint' or 'goal'"),
-            (self.reward_distance in ("signed", "new_best"), "reward_distance must be 'signed' or 'new_best'"),
-            (self.gt_kappa is None or self.gt_kappa > 0, "gt_kappa must be null (one-hot) or > 0"),
-            (self.reward_explore >= 0, "reward_explore must be >= 0 (reward per m² explored)"),
         ]
         for ok, msg in checks:
             if not ok:

@@ -18,7 +18,7 @@ import numpy as np
 
 from mosab.errors import ConfigError
 from mosab.mapping.crops import egocentric_crops
-from mosab.mapping.frontier import FRONTIER_METRICS, FRONTIER_SLOT, target_path_closeness
+from mosab.mapping.frontier import target_path_closeness
 from mosab.mapping.palette import Palette
 from mosab.mapping.semantic_map import SemanticMap
 from mosab.sim import geodesic
@@ -27,7 +27,7 @@ from mosab.sim.sources import sample_scene_indices
 from mosab.sim.world import World, WorldConfig
 from mosab.task.config import TaskConfig
 from mosab.task.episodes import Episode, sample_episode
-from mosab.task.state import StateHistory, rotate_bins, slots, state_dim_of
+from mosab.task.state import StateHistory, slots, state_dim_of
 
 
 @dataclass(frozen=True)
@@ -47,52 +47,23 @@ class ObsConfig:
             raise ConfigError("obs: crop sizes must be >= 8 px and extents > 0 m")
 
 
-HISTORY_FRAMES = ("made", "heading")
-PRIVILEGED_SCALE_M, PRIVILEGED_FAR_M = 3.0, 30.0  # the privileged distance features' scales (SearchTask.privileged)
-
-
 @dataclass(frozen=True)
 class StateInputs:
-    """How the agent's own predictions enter its state vector: choices of the model (its
+    """What the agent's state vector holds beyond the paper's slots: choices of the model (its
     ``model`` config), so a checkpoint brings them to every task it acts in."""
 
-    #: in prediction episodes the direction input is the bearing of the closest wanted target
-    #: already on the map where there is one, the prediction elsewhere (model.mapped_direction)
-    mapped_direction: bool = False
-    #: > 0: in prediction episodes the direction input is the predictions filtered in the world
-    #: frame with this time constant (seconds; model.direction_filter_s), the last one alone at 0
-    direction_filter_s: float = 0.0
-    #: the prediction history's frame (model.history_frame): "made", each prediction in the
-    #: heading it was made at; "heading", all turned into the current heading
-    history_frame: str = "made"
-    #: the state vector ends in the frontier slot (model.frontier_hint): per direction bin, how
-    #: close the map's frontier comes in the coarse crop
-    frontier_hint: bool = False
-    #: how the frontier slot measures distance (model.frontier_metric): "line", straight; "path",
-    #: along the crop's free space, binned by the way the path leaves the robot
-    frontier_metric: str = "line"
     #: the state vector ends in the target slot (model.target_hint): per direction bin, how close
     #: a still-wanted target on the map comes along the coarse crop's free space
     target_hint: bool = False
 
     @classmethod
     def of(cls, model_cfg) -> StateInputs:
-        """The choices of a ``model`` config, checked (a key a config predates: its default)."""
-        seconds = float(model_cfg.get("direction_filter_s", 0.0) or 0.0)
-        if seconds < 0:
-            raise ConfigError(f"model.direction_filter_s must be >= 0 seconds (0: the last prediction alone), got {seconds}")
-        frame = str(model_cfg.get("history_frame", "made") or "made")
-        if frame not in HISTORY_FRAMES:
-            raise ConfigError(f"model.history_frame must be one of {', '.join(HISTORY_FRAMES)}, got {frame!r}")
-        metric = str(model_cfg.get("frontier_metric", "line") or "line")
-        if metric not in FRONTIER_METRICS:
-            raise ConfigError(f"model.frontier_metric must be one of {', '.join(FRONTIER_METRICS)}, got {metric!r}")
-        return cls(bool(model_cfg.get("mapped_direction", False)), seconds, frame,
-                   bool(model_cfg.get("frontier_hint", False)), metric, bool(model_cfg.get("target_hint", False)))
+        """The choices of a ``model`` config (a key a config predates: its default)."""
+        return cls(bool(model_cfg.get("target_hint", False)))
 
     def slots(self, num_bins: int, history: int, num_categories: int) -> dict[str, slice]:
         """The state vector's layout with these inputs (:mod:`mosab.task.state`)."""
-        return slots(num_bins, history, num_categories, self.frontier_hint, self.target_hint)
+        return slots(num_bins, history, num_categories, self.target_hint)
 
 
 class SearchTask:
@@ -116,15 +87,12 @@ class SearchTask:
         self.steps = np.zeros(n, np.int64)
         self.num_found = np.zeros(n, np.int64)
         self.dist = np.zeros((n, g), np.float64)  # geodesic robot -> each goal, this step
-        self.best = np.zeros(n)  # closest the robot has come to the remaining targets on this leg
         self.ref_optimal = np.zeros(n)  # shortest open tour through all targets (SPL)
         self.ref_greedy = np.zeros(n)  # nearest-first tour (SPL_greedy)
         #: per env, geodesic legs of its episode: d0 [k] start -> target, D [k, k] target -> target
         self.legs: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
         self.pred_episode = np.zeros(n, bool)  # True: the direction input is the agent's own prediction
         self.inputs = StateInputs()  # the acting model's choices (a trainer or an agent sets them)
-        #: the filtered prediction, bin j at world angle j * 360/B degrees (uniform at reset)
-        self.direction_world = np.full((n, self.num_bins), 1.0 / self.num_bins, np.float32)
         #: called at every reset with the number of new episodes -> their kinds (the curriculum)
         self.episode_mode: Callable[[int], np.ndarray] | None = None
         self.prev_action = np.zeros((n, 2), np.float32)
@@ -166,9 +134,7 @@ class SearchTask:
         self.num_found[env_ids] = 0
         self.prev_action[env_ids] = 0.0
         self.collided[env_ids] = False
-        self.direction_world[env_ids] = 1.0 / self.num_bins
         self.dist[env_ids] = w.goal_distances()[env_ids]
-        self.best[env_ids] = self._closest_remaining()[env_ids]
         self._update_labels()
 
     def _start(self, e: int, ep: Episode) -> None:
@@ -195,7 +161,7 @@ class SearchTask:
 
     # -- state (checkpoints) ------------------------------------------------------
     #: per-env arrays that change while stepping (the rest is derived on load)
-    _STATE = ("wanted", "steps", "num_found", "pred_episode", "prev_action", "collided", "best", "direction_world")
+    _STATE = ("wanted", "steps", "num_found", "pred_episode", "prev_action", "collided")
 
     def state_dict(self) -> dict:
         """The exact state of every env as numpy arrays and plain values: world, map,
@@ -229,10 +195,6 @@ class SearchTask:
         for k in self._STATE:
             if k in st:
                 getattr(self, k)[:] = st[k]
-        if "direction_world" not in st:  # a state saved before the direction filter existed
-            self.direction_world[:] = 1.0 / self.num_bins
-        if "best" not in st:  # a state saved before the new_best reward existed
-            self.best[:] = self._closest_remaining()
         pred = st.get("prediction")
         self._prediction = None if pred is None else np.array(pred, np.float32)  # its own: reset zeroes rows
         self.rng.bit_generator.state = st["rng"]
@@ -247,12 +209,10 @@ class SearchTask:
         Returns (reward [N], terminated [N], truncated [N], found_now [N] count)."""
         c, w = self.task_cfg, self.world
         actions = np.clip(np.asarray(actions, np.float64).reshape(self.num_envs, 2), -1, 1)
-        yaw_acted = w.pose[:, 2].copy()  # the heading the prediction was made at
         self.collided = w.step(actions).copy()
         scan = w.scan()
-        explored_m2 = self.map.integrate(w, scan, self.category, self.wanted)
+        self.map.integrate(w, scan, self.category, self.wanted)
         self.steps += 1
-        explored_m2[self.steps == 1] = 0.0  # an episode's first scan is the start's view, not the agent's doing
         # found: seen (its cells are in the map) and near, several per step possible
         dist = w.goal_distances().astype(np.float64)
         near = dist if c.found_metric == "geodesic" else np.hypot(*(w.goal_xy - w.pose[:, None, :2]).transpose(2, 0, 1))
@@ -268,18 +228,10 @@ class SearchTask:
         self.dist = dist
         d_now = self._closest_remaining()
         both = np.isfinite(d_prev) & np.isfinite(d_now)
-        if c.reward_distance == "new_best":  # moving away costs nothing; a find starts a new leg
-            d_prev = np.where(found_now > 0, d_now, self.best)
-            both &= d_now < d_prev
         progress = np.subtract(d_prev, d_now, out=np.zeros(self.num_envs), where=both)
-        self.best = np.where(found_now > 0, d_now, np.minimum(self.best, d_now))
         reward = (c.reward_found * found_now + c.reward_time + c.reward_distance_weight * progress
-                  + c.reward_collision * self.collided + c.reward_explore * explored_m2)
-        self.history.push(prediction, w.pose[:, :2], self.collided, yaw_acted)
-        if prediction is not None and self.inputs.direction_filter_s > 0:
-            keep = np.exp(-1.0 / (self.inputs.direction_filter_s * w.config.robot.control_hz))
-            self.direction_world = (keep * self.direction_world + (1 - keep) * rotate_bins(
-                np.asarray(prediction, np.float32), yaw_acted)).astype(np.float32)
+                  + c.reward_collision * self.collided)
+        self.history.push(prediction, w.pose[:, :2], self.collided)
         self._prediction = None if prediction is None else np.array(prediction, np.float32)  # a copy: reset zeroes rows
         self.prev_action = actions.astype(np.float32)
         terminated = (~self.wanted.any(1)) | (w.collision_count > c.max_collisions)
@@ -322,71 +274,26 @@ class SearchTask:
 
     def state(self, coarse: np.ndarray | None = None) -> np.ndarray:
         """float32 [N, D] robot-state vector (slots documented in :mod:`mosab.task.state`);
-        ``coarse``: this step's coarse crops, if made already (the frontier and target slots read them)."""
+        ``coarse``: this step's coarse crops, if made already (the target slot reads them)."""
         s, h, b = self.slots, self.history, self.num_bins
         out = np.zeros((self.num_envs, state_dim_of(s)), np.float32)
-        gt = self.gt_direction()
-        direction = np.where(self.pred_episode[:, None], self.predicted_direction(), gt)
-        if self.inputs.mapped_direction:
-            mapped = self.mapped_bearing()
-            direction = np.where((self.pred_episode & mapped.any(1))[:, None], mapped, direction)
-        out[:, s["direction"]] = direction
-        turned = self.inputs.history_frame == "heading"
-        preds = h.preds_in(self.world.pose[:, 2]) if turned else h.preds
-        out[:, s["pred_history"]] = preds.reshape(self.num_envs, -1)
+        out[:, s["direction"]] = np.where(self.pred_episode[:, None], h.last_pred, self.gt_direction())
+        out[:, s["pred_history"]] = h.preds.reshape(self.num_envs, -1)
         out[:, s["pose_var"]] = h.pose_var()
-        out[:, s["pred_circvar"]] = h.pred_circvar(world=turned)[:, None]
+        out[:, s["pred_circvar"]] = h.pred_circvar()[:, None]
         out[:, s["collision"]] = self.collided[:, None]
         out[:, s["collision_recent"]] = h.collisions.mean(1, keepdims=True)
         out[:, s["prev_action"]] = self.prev_action
         out[:, s["goal"]] = self.goal_vector()
-        if "frontier" in s or "target" in s:
-            o = self.obs_cfg
+        if "target" in s:
             coarse = self.crops()[0] if coarse is None else coarse
-            if "frontier" in s:
-                out[:, s["frontier"]] = FRONTIER_SLOT[self.inputs.frontier_metric](coarse, self.palette, o.coarse_m, b)
-            if "target" in s:
-                out[:, s["target"]] = target_path_closeness(coarse, self.palette, o.coarse_m, b)
+            out[:, s["target"]] = target_path_closeness(coarse, self.palette, self.obs_cfg.coarse_m, b)
         return out
-
-    def predicted_direction(self) -> np.ndarray:
-        """float32 [N, B]: the direction input of prediction episodes, in the robot's frame: the
-        last prediction, or with ``direction_filter_s`` > 0 the world-frame filter of the
-        predictions turned into the current heading. A head whose guess turns with the robot
-        then gives a flat input instead of one the policy follows round in circles."""
-        if self.inputs.direction_filter_s > 0:
-            return rotate_bins(self.direction_world, -self.world.pose[:, 2])
-        return self.history.last_pred
 
     def gt_direction(self) -> np.ndarray:
-        """float32 [N, B]: the ground-truth direction input, one-hot on the label's bin or,
-        with ``task.gt_kappa``, a von Mises-shaped distribution around the label's angle
-        (as soft as the predictions the policy sees in prediction episodes)."""
+        """float32 [N, B]: the ground-truth direction input, one-hot on the label's bin."""
         goal = self.task_cfg.direction_label == "goal"
-        kappa = self.task_cfg.gt_kappa
-        if kappa is None:
-            return np.eye(self.num_bins, dtype=np.float32)[self.labels["goal_bin" if goal else "waypoint_bin"]]
-        angle = self.labels["goal_angle" if goal else "waypoint_angle"].astype(np.float64)
-        centres = np.arange(self.num_bins) * (2 * np.pi / self.num_bins)
-        logits = kappa * np.cos(centres[None] - angle[:, None])
-        p = np.exp(logits - logits.max(1, keepdims=True))
-        return (p / p.sum(1, keepdims=True)).astype(np.float32)
-
-    def mapped_bearing(self) -> np.ndarray:
-        """float32 [N, B]: one-hot on the bearing bin of the closest (straight-line) still-wanted
-        target whose disc is already on the map; all zeros where there is none. The map draws
-        each seen target's disc around its position, so this is what a perfect detector of
-        target colours reads off the agent's own map: no ground truth the robot has not seen."""
-        w = self.world
-        vec = w.goal_xy - w.pose[:, None, :2]
-        d = np.where(self.wanted & self.map.seen, np.hypot(vec[..., 0], vec[..., 1]), np.inf)
-        rows, closest = np.arange(self.num_envs), np.argmin(d, axis=1)
-        v = vec[rows, closest]
-        bins = angle_bin(np.arctan2(v[:, 1], v[:, 0]) - w.pose[:, 2], self.num_bins)
-        out = np.zeros((self.num_envs, self.num_bins), np.float32)
-        has = np.isfinite(d[rows, closest])
-        out[rows[has], bins[has]] = 1.0
-        return out
+        return np.eye(self.num_bins, dtype=np.float32)[self.labels["goal_bin" if goal else "waypoint_bin"]]
 
     def goal_vector(self) -> np.ndarray:
         """float32 [N, C]: 1 for each still-wanted category."""
@@ -402,30 +309,10 @@ class SearchTask:
         fine = egocentric_crops(self.map, self.world, o.fine_px, o.fine_m, self._prediction)
         return coarse, fine
 
-    def privileged(self) -> np.ndarray:
-        """float32 [N, B + 5]: ground truth for an asymmetric critic (``model.critic_privileged``),
-        never for the policy or the head. Columns: the label's waypoint bin, one-hot (B); the
-        geodesic distance d to the closest remaining target as exp(-d / 3 m) and min(d, 30 m) / 30 m;
-        whether that target is on the map; the targets left / C; 1 in prediction episodes. All
-        zeros but the last where no target is left. No clock: truncated episodes are bootstrapped,
-        so the value is not meant to fall as the step limit nears (Pardo et al., 2018)."""
-        b, n = self.num_bins, self.num_envs
-        out = np.zeros((n, b + 5), np.float32)
-        left = self.wanted.sum(1)
-        has = left > 0
-        out[np.flatnonzero(has), self.labels["waypoint_bin"][has]] = 1.0
-        d = self.labels["goal_dist"].astype(np.float64)
-        out[:, b] = np.where(has, np.exp(-d / PRIVILEGED_SCALE_M), 0.0)
-        out[:, b + 1] = np.where(has, np.minimum(d, PRIVILEGED_FAR_M) / PRIVILEGED_FAR_M, 0.0)
-        out[:, b + 2] = self.labels["target_seen"]
-        out[:, b + 3] = left / self.task_cfg.num_categories
-        out[:, b + 4] = self.pred_episode
-        return out
-
     def observe(self) -> dict[str, np.ndarray]:
         coarse, fine = self.crops()
         return {"coarse_map": coarse, "fine_map": fine, "state": self.state(coarse), "goal": self.goal_vector(),
-                "privileged": self.privileged(), **{k: v.copy() for k, v in self.labels.items()}}
+                **{k: v.copy() for k, v in self.labels.items()}}
 
     def info(self) -> dict[str, np.ndarray]:
         """Per-env episode statistics (evaluation, logging)."""

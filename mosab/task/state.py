@@ -2,15 +2,14 @@
 
 | slot | dim | content |
 |---|---|---|
-| ``direction`` | B | the direction input: the ground-truth waypoint bin (one-hot) in ground-truth episodes, the previous step's predicted distribution in prediction episodes (with `model.direction_filter_s` > 0, the predictions filtered in the world frame); uniform 1/B at reset |
-| ``pred_history`` | H*B | the H predicted distributions before the current one, oldest first (zeros at reset); predictions in every kind of episode, never the ground truth; each in the heading it was made at, or with `model.history_frame=heading` turned into the current heading |
+| ``direction`` | B | the direction input: the ground-truth waypoint bin (one-hot) in ground-truth episodes, the previous step's predicted distribution in prediction episodes; uniform 1/B at reset |
+| ``pred_history`` | H*B | the H predicted distributions before the current one, oldest first (zeros at reset); predictions in every kind of episode, never the ground truth; each in the heading it was made at |
 | ``pose_var`` | 2 | variance (ddof 0, m²) of x and of y over the last H poses |
-| ``pred_circvar`` | 1 | circular variance 1 - \\|mean(exp(i θ))\\| in [0, 1] of the last H predicted directions, θ = centre angle (rad) of each prediction's arg-max bin (0 before any prediction); with `model.history_frame=heading` plus the heading it was made at (the world frame) |
+| ``pred_circvar`` | 1 | circular variance 1 - \\|mean(exp(i θ))\\| in [0, 1] of the last H predicted directions, θ = centre angle (rad) of each prediction's arg-max bin (0 before any prediction) |
 | ``collision`` | 1 | collision flag of the last step |
 | ``collision_recent`` | 1 | fraction of the last H steps with a collision |
 | ``prev_action`` | 2 | the action just executed, clipped to [-1, 1] |
 | ``goal`` | C | still-wanted target categories (1 = still to find) |
-| ``frontier`` | B or 0 | with `model.frontier_hint`: per direction bin, how close the map's frontier comes in the coarse crop (:mod:`mosab.mapping.frontier`); absent otherwise |
 | ``target`` | B or 0 | with `model.target_hint`: per direction bin, how close a still-wanted target on the map comes along the coarse crop's free space (:func:`mosab.mapping.frontier.target_path_closeness`); absent otherwise |
 
 Everything but ``direction`` is computed from predictions, poses, collisions,
@@ -26,13 +25,11 @@ from __future__ import annotations
 import numpy as np
 
 
-def slots(num_bins: int = 12, history: int = 16, num_categories: int = 6, frontier: bool = False,
-          target: bool = False) -> dict[str, slice]:
-    """Name -> slice of each slot in the state vector (``frontier``, ``target``: with those
-    slots, last, so that every other slot keeps its place). Both are per-bin vectors."""
+def slots(num_bins: int = 12, history: int = 16, num_categories: int = 6, target: bool = False) -> dict[str, slice]:
+    """Name -> slice of each slot in the state vector (``target``: with the per-bin target slot,
+    last, so that every other slot keeps its place)."""
     dims = [("direction", num_bins), ("pred_history", history * num_bins), ("pose_var", 2), ("pred_circvar", 1),
             ("collision", 1), ("collision_recent", 1), ("prev_action", 2), ("goal", num_categories)]
-    dims += [("frontier", num_bins)] if frontier else []
     dims += [("target", num_bins)] if target else []
     out, at = {}, 0
     for name, dim in dims:
@@ -41,9 +38,8 @@ def slots(num_bins: int = 12, history: int = 16, num_categories: int = 6, fronti
     return out
 
 
-def state_dim(num_bins: int = 12, history: int = 16, num_categories: int = 6, frontier: bool = False,
-              target: bool = False) -> int:
-    return state_dim_of(slots(num_bins, history, num_categories, frontier, target))
+def state_dim(num_bins: int = 12, history: int = 16, num_categories: int = 6, target: bool = False) -> int:
+    return state_dim_of(slots(num_bins, history, num_categories, target))
 
 
 def state_dim_of(layout: dict[str, slice]) -> int:
@@ -51,12 +47,10 @@ def state_dim_of(layout: dict[str, slice]) -> int:
     return max(s.stop for s in layout.values())
 
 
-#: Slots the prediction head may see (everything but the direction input; ``frontier`` and
-#: ``target`` only where the state has them, with `model.frontier_hint` / `model.target_hint`).
+#: Slots the prediction head may see (everything but the direction input; ``target`` only
+#: where the state has it, with `model.target_hint`).
 HEAD_SLOTS = ("pred_history", "pose_var", "pred_circvar", "collision", "collision_recent", "prev_action", "goal",
-              "frontier", "target")
-#: the per-bin slots that end the state vector where a model asks for them, in this order
-HINT_SLOTS = ("frontier", "target")
+              "target")
 
 
 class StateHistory:
@@ -70,21 +64,15 @@ class StateHistory:
         self.n_poses = np.zeros(num_envs, np.int64)
         self.collisions = np.zeros((num_envs, history), np.float32)
         self.last_pred = np.full((num_envs, num_bins), 1.0 / num_bins, np.float32)
-        # the heading (rad) each prediction was made at, to turn it into another frame
-        self.yaws = np.zeros((num_envs, history), np.float64)
-        self.last_yaw = np.zeros(num_envs, np.float64)
 
     #: the ring buffers, all of the history's state
-    FIELDS = ("preds", "n_preds", "poses", "n_poses", "collisions", "last_pred", "yaws", "last_yaw")
+    FIELDS = ("preds", "n_preds", "poses", "n_poses", "collisions", "last_pred")
 
     def state_dict(self) -> dict:
         return {k: getattr(self, k).copy() for k in self.FIELDS}
 
     def load_state_dict(self, st: dict) -> None:
         for k in self.FIELDS:
-            if k in ("yaws", "last_yaw") and k not in st:  # saved before headings were kept
-                getattr(self, k)[:] = 0.0
-                continue
             if np.shape(st[k]) != getattr(self, k).shape:
                 raise ValueError(f"state history {k}: shape {np.shape(st[k])}, expected {getattr(self, k).shape}")
             setattr(self, k, np.array(st[k], getattr(self, k).dtype))
@@ -96,21 +84,15 @@ class StateHistory:
         self.n_poses[env_ids] = 1
         self.collisions[env_ids] = 0.0
         self.last_pred[env_ids] = 1.0 / self.num_bins
-        self.yaws[env_ids] = 0.0
-        self.last_yaw[env_ids] = 0.0
 
-    def push(self, prediction: np.ndarray | None, xy: np.ndarray, collided: np.ndarray,
-             yaw: np.ndarray | None = None) -> None:
-        """After a step: the prediction that chose it (None: keep uniform) and the heading
-        it was made at, the new positions and the collision flags.  Oldest entries drop out first."""
+    def push(self, prediction: np.ndarray | None, xy: np.ndarray, collided: np.ndarray) -> None:
+        """After a step: the prediction that chose it (None: keep uniform), the new
+        positions and the collision flags.  Oldest entries drop out first."""
         if prediction is not None:
             self.preds = np.roll(self.preds, -1, axis=1)
-            self.yaws = np.roll(self.yaws, -1, axis=1)
             # the previous "current" prediction enters the history (not the reset's uniform)
             self.preds[:, -1] = np.where(self.n_preds[:, None] > 0, self.last_pred, 0.0)
-            self.yaws[:, -1] = self.last_yaw
             self.last_pred = np.asarray(prediction, np.float32).reshape(self.last_pred.shape)
-            self.last_yaw = np.zeros(len(self.last_yaw)) if yaw is None else np.asarray(yaw, np.float64).copy()
             self.n_preds += 1
         self.poses = np.roll(self.poses, -1, axis=1)
         self.poses[:, -1] = xy
@@ -126,38 +108,16 @@ class StateHistory:
         mean = (self.poses * w[..., None]).sum(1)
         return ((self.poses - mean[:, None]) ** 2 * w[..., None]).sum(1)
 
-    def preds_in(self, yaw: np.ndarray) -> np.ndarray:
-        """[N, H, B] the history turned from the heading each prediction was made at into
-        heading ``yaw`` [N] (zeros stay zeros): a guess that holds still in the world
-        reads the same at every entry, however the robot has turned since."""
-        n, h, b = self.preds.shape
-        turn = (self.yaws - np.asarray(yaw, np.float64)[:, None]).reshape(-1)
-        return rotate_bins(self.preds.reshape(n * h, b), turn).reshape(n, h, b)
-
-    def pred_circvar(self, world: bool = False) -> np.ndarray:
+    def pred_circvar(self) -> np.ndarray:
         """[N] circular variance of the arg-max directions of the recorded predictions,
-        each in the frame it was made in, or with ``world`` in the world frame."""
+        each in the frame it was made in."""
         h, b = self.history, self.num_bins
         # the current prediction plus the history: the last H distributions made
         seq = np.concatenate([self.preds[:, 1:], self.last_pred[:, None]], axis=1)
         n = np.minimum(self.n_preds, h)
         valid = np.arange(h)[None, :] >= (h - n)[:, None]
         theta = np.argmax(seq, axis=-1) * (2 * np.pi / b)
-        if world:
-            theta = theta + np.concatenate([self.yaws[:, 1:], self.last_yaw[:, None]], axis=1)
         c = (np.cos(theta) * valid).sum(1)
         s = (np.sin(theta) * valid).sum(1)
         r = np.hypot(c, s) / np.maximum(n, 1)
         return np.where(n > 0, 1.0 - r, 0.0)
-
-def rotate_bins(p: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """float32 [N, B]: the distributions ``p`` [N, B] over directions (bin i at i * 2 pi / B)
-    turned by ``angle`` [N] radians counter-clockwise, linear between neighbouring bins
-    (mass is kept; a whole number of bins is an exact shift)."""
-    n, b = p.shape
-    shift = np.asarray(angle, np.float64) * (b / (2 * np.pi))
-    whole = np.floor(shift)
-    frac = (shift - whole)[:, None]
-    idx = (np.arange(b)[None, :] - whole.astype(np.int64)[:, None]) % b
-    rows = np.arange(n)[:, None]
-    return ((1 - frac) * p[rows, idx] + frac * p[rows, (idx - 1) % b]).astype(np.float32)

@@ -7,7 +7,7 @@ direction input in prediction episodes).  ``prediction`` is a state entry: it
 is carried from step to step when the agent does not write it.
 
 Outputs: ``coarse_map``/``fine_map`` uint8 [N, 3, S, S], ``state`` float32,
-``privileged`` (ground truth for an asymmetric critic), ``goal``, the labels
+``goal``, the labels
 (``waypoint_bin``, ``waypoint_angle``, ``goal_angle``, ``goal_dist``,
 ``goal_bin``, ``target_seen``) and per-episode statistics
 (``num_found``, ``k``, ``success``, ``path_length``, ``ref_optimal``,
@@ -43,7 +43,7 @@ class MultiObjectSearchEnv(EnvBase):
         img = lambda a: Bounded(0, 255, shape=a.shape, dtype=torch.uint8, device=device)
         flt = lambda shape: Unbounded(shape=shape, dtype=torch.float32, device=device)
         spec = {"coarse_map": img(obs["coarse_map"]), "fine_map": img(obs["fine_map"]),
-                "state": flt(obs["state"].shape), "privileged": flt(obs["privileged"].shape),
+                "state": flt(obs["state"].shape),
                 "goal": Bounded(0.0, 1.0, shape=obs["goal"].shape, dtype=torch.float32, device=device),
                 "waypoint_bin": Categorical(b, shape=(n,), dtype=torch.int64, device=device),
                 "goal_bin": Categorical(b, shape=(n,), dtype=torch.int64, device=device),

@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import torch
 from tensordict import TensorDict
-from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value.functional import vec_generalized_advantage_estimate
@@ -25,7 +24,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 from mosab import io, runinfo
 from mosab.agents.actions import LOG_PROB, POLICY_ACTION
 from mosab.agents.encoders import scale_maps
-from mosab.agents.mirror import AUGMENTS, head_sample, other_symmetries, transform_batch
+from mosab.agents.mirror import AUGMENTS, other_symmetries, transform_batch
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.precision import use_bf16
@@ -34,7 +33,6 @@ from mosab.registry import get
 from mosab.task.core import StateInputs, build_task
 from mosab.task.torchrl_env import MultiObjectSearchEnv
 from mosab.train import checkpoint
-from mosab.train.finished import FinishedEpisodes
 from mosab.train.logger import CsvLog
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
@@ -94,9 +92,7 @@ class Trainer:
             self.pretrain_env_steps = int(load_init(self.model, cfg.model.init).get("pretrain_env_steps", 0))
         self.modules = self.model.modules().to(self.device)
         if bool(t.channels_last):
-            for enc in (self.model.encoder, self.model.head_encoder):
-                if enc is not None:
-                    enc.to(memory_format=torch.channels_last)
+            self.model.encoder.to(memory_format=torch.channels_last)
         self.loss = ClipPPOLoss(self.model.actor, self.model.critic, clip_epsilon=float(t.clip),
                                 entropy_coeff=float(t.entropy), critic_coeff=float(t.value_coef),
                                 loss_critic_type="l2", normalize_advantage=True)
@@ -108,16 +104,13 @@ class Trainer:
         if self.lr_schedule not in LR_SCHEDULES:
             raise ConfigError(f"train.lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {self.lr_schedule!r}")
         self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
-        # train.head_mirror=true: run folders made before train.head_augment
-        self.head_augment = "mirror" if t.get("head_mirror") else str(t.get("head_augment", "none"))
+        self.head_augment = str(t.get("head_augment", "none"))
         if self.head_augment not in AUGMENTS:
             raise ConfigError(f"train.head_augment must be one of {', '.join(AUGMENTS)}, got {self.head_augment!r}")
         if self.model.head is None:
             self.head_augment = "none"
-        self.head_replay = self._head_replay(int(t.get("head_replay", 0)), int(t.minibatch), int(cfg.seed))
         if int(t.get("actor_warmup_updates", 0)) < 0:
             raise ConfigError(f"train.actor_warmup_updates must be >= 0 updates (0: off), got {t.actor_warmup_updates}")
-        self.head_finished = self._head_finished(str(t.get("head_labels", "rollout")))
         self.env_steps, self.updates = 0, 0
         self.best_score = -math.inf
         # training wall time: earlier sittings (a resumed run's checkpoint) plus this one's
@@ -140,7 +133,7 @@ class Trainer:
         m.actor(td)
         m.critic(td)
         if m.head is not None:
-            out = m.head(m.head_input(m.head_feat(td), td["state"]))
+            out = m.head(m.head_input(td["map_feat"], td["state"]))
             td["prediction"] = m.head.distribution(out.float(), temperature)
             td["pred_correct"] = m.head.accuracy(out.float(), td)
         td["action"] = m.action.to_env(td[POLICY_ACTION])
@@ -199,9 +192,7 @@ class Trainer:
         lr = self.learning_rate()
         for group in self.optim.param_groups:
             group["lr"] = lr
-        raw = batch.exclude("next").reshape(-1)
-        flat = self._scaled_maps(raw.clone(False))
-        replay = self.head_replay is not None and len(self.head_replay) > 0
+        flat = self._scaled_maps(batch.exclude("next").reshape(-1).clone(False))
         warmup = self.updates < int(t.get("actor_warmup_updates", 0))  # the critic catches up; the actor waits
         sums: dict[str, float] = {}
         count = 0
@@ -216,14 +207,8 @@ class Trainer:
                 mb["map_feat"] = feat.detach() if warmup else feat
                 lv = self.loss(mb)
                 loss = lv["loss_critic"] if warmup else sum(lv[k] for k in LOSS_KEYS)
-                l_pred = None
-                if self.head_finished is not None:  # only samples of ended episodes, all from the replay
-                    l_pred = self._replay_head_loss() if replay else None
-                elif m.head is not None:
+                if m.head is not None:
                     l_pred = self._head_loss(mb, feat)
-                    if replay:  # as many earlier samples again: labels do not depend on the policy
-                        l_pred = 0.5 * (l_pred + self._replay_head_loss())
-                if l_pred is not None:
                     loss = loss + self.head_weight * l_pred
                     sums["loss_pred"] = sums.get("loss_pred", 0.0) + float(l_pred.detach())
                 if not torch.isfinite(loss):
@@ -241,48 +226,13 @@ class Trainer:
         out = {k: v / max(count, 1) for k, v in sums.items()}
         if self.lr_schedule != "constant":  # a constant run's metrics keep their columns
             out["lr"] = lr
-        if self.head_finished is not None:  # after the update: released samples train the head in later ones
-            ended = self.head_finished.add(head_sample(batch.exclude("next")), batch["next", "done"].squeeze(-1))
-            if ended is not None:
-                self.head_replay.extend(ended)
-            out["head_waiting"], out["head_dropped"] = len(self.head_finished), self.head_finished.dropped
-        elif self.head_replay is not None:  # after the update: a sample is replayed only in later ones
-            self.head_replay.extend(head_sample(raw))  # copied into the storage
         return out
-
-    def _head_replay(self, capacity: int, batch_size: int, seed: int) -> ReplayBuffer | None:
-        """A buffer of the last ``capacity`` samples' observations and labels, from which each
-        minibatch step also trains the head (``train.head_replay``; 0: none). It is not
-        checkpointed: a resumed run starts with it empty."""
-        if capacity < 0:
-            raise ConfigError(f"train.head_replay must be >= 0 samples (0: no replay), got {capacity}")
-        if capacity == 0 or self.model.head is None:
-            return None
-        gen = torch.Generator().manual_seed(seed)  # its own stream: the rest of training draws as without it
-        return ReplayBuffer(storage=LazyTensorStorage(capacity), batch_size=batch_size, generator=gen)
-
-    def _head_finished(self, labels: str) -> FinishedEpisodes | None:
-        """``train.head_labels``: ``rollout`` (the head learns from every sample of the rollout, the
-        episodes in flight included) or ``finished`` (only from samples whose episode has ended, via
-        the head replay); the window spans the longest episode."""
-        if labels not in ("rollout", "finished"):
-            raise ConfigError(f"train.head_labels must be rollout or finished, got {labels!r}")
-        if labels == "rollout" or self.model.head is None:
-            return None
-        if self.head_replay is None:
-            raise ConfigError("train.head_labels=finished trains the head from its replay: set train.head_replay > 0 "
-                              "(e.g. +ablation=head_finished)")
-        return FinishedEpisodes(math.ceil(self.task.task_cfg.max_steps / int(self.cfg.train.rollout_steps)) + 1)
-
-    def _replay_head_loss(self) -> torch.Tensor:
-        """The head's loss on a minibatch drawn from the head replay."""
-        return self._head_loss(self._scaled_maps(self.head_replay.sample()), None)
 
     def _head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
         """The head's mean loss on a minibatch, and on a copy in another of the view's
-        symmetries with ``train.head_augment``. ``shared``: the minibatch's shared map features if
+        symmetries with ``train.head_augment``. ``shared``: the minibatch's map features if
         already computed (None: the encoder runs here); its gradient reaches the
-        shared encoder under the gradient-stopping rule, or the head's own encoder."""
+        encoder under the gradient-stopping rule."""
         loss = self._plain_head_loss(mb, shared)
         if self.head_augment != "none":  # the same samples mirrored and / or turned, for the head alone
             tc = self.task.task_cfg
@@ -293,16 +243,11 @@ class Trainer:
 
     def _plain_head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
         m = self.model
-        if m.head_encoder is not None:
+        if shared is None:
             with self._autocast():
-                m.head_encoder(mb)
-            feat = mb["head_feat"].float()
-        else:
-            if shared is None:
-                with self._autocast():
-                    m.encoder(mb)
-                shared = mb["map_feat"].float()
-            feat = self.grad_stop(shared, mb["pred_episode"])
+                m.encoder(mb)
+            shared = mb["map_feat"].float()
+        feat = self.grad_stop(shared, mb["pred_episode"])
         return m.head.loss(m.head(m.head_input(feat, mb["state"])).float(), mb).mean()
 
     def _scaled_maps(self, td: TensorDict) -> TensorDict:
