@@ -1,20 +1,19 @@
 # @package _global_
 # Sized for 2 CPU cores (justified by `mosab bench train preset=cpu`): the same map
 # extents at lower resolution (paper-size crops cost ~14x more per training sample
-# on CPU), NatureCNN on both maps, 4096 samples per update in minibatches of 512,
+# on CPU), 4096 samples per update in minibatches of 512,
 # from 64 envs x 64 steps: against 16 x 256 the same runs learnt faster per env step
-# and trained ~1.25x faster (docs/learning.md, "envs64"). Evaluations keep a
+# and trained ~1.25x faster (docs/experiments.md). Evaluations keep a
 # 16-env batch: an episode's result does not depend on it, and on a 60-120-episode
 # set a larger batch waits longer for its last episodes (README "Speed").
 # Training episodes follow the CPU prototype that learned (shared/docs/prototype-notes.md):
 # 1-3 targets, 1000-step limit, action std 0.37 at start and no entropy bonus.
 # Evaluate on the paper's protocol with `mosab eval ... task.k_max=6 task.max_steps=3500`.
-# The encoder is the small CNN on both crops and each update runs 2 PPO epochs (session 22,
-# issue 13): 78 GFLOP per update against NatureCNN's 433 with 4 epochs, ~1.8x the training
-# throughput, and per env step it learns as well: paired over 2 seeds against NatureCNN x 4
-# epochs on one machine, unseen / the paper's protocol / seen, +1.7 / -1.3 / +5.0 pp at 0.6M,
-# +6.7 / -7.9 / -4.2 at 1M, +9.2 / +10.4 / +4.2 at 2M, no interval clear of 0
-# (reports/cpu-probes-0.6M, fast-cpu-1M, fast-vs-default-2M). The preset before:
+# The encoder is the small CNN on both crops and each update runs 2 PPO epochs (since
+# 2026-12-20, 855a7ae): 78 GFLOP per update against NatureCNN's 433 with 4 epochs, ~1.8x the
+# training throughput, and per env step it learns as well: paired over 2 seeds against
+# NatureCNN x 4 epochs on one machine, unseen / the paper's protocol / seen, +9.2 / +10.4 /
+# +4.2 pp at 2M, no interval clear of 0 (docs/experiments.md). The preset before:
 # preset=cpu_nature.
 defaults:
   - override /encoder: small
@@ -31,10 +30,9 @@ task:
 model:
   action:
     log_std_init: -1.0
-    # The policy starts driving at 0.8 of full speed, not half (+ablation=fast_start): at 0.6M,
-    # 2 seeds, unseen +20.0 pp [+7.5, +33.3] and the paper's protocol +22.9 pp [+10.0, +35.8]
-    # against linear_init 0 (reports/fast-start-0.6M); at 2M unseen 51.7 / 50.0%, the paper's
-    # protocol 62.5 / 75.8% (reports/fast-start-2M). Gaussian and tanh actions; discrete ignores it.
+    # The policy starts driving at 0.8 of full speed, not half: at 0.6M, 2 seeds, unseen
+    # +20.0 pp [+7.5, +33.3] and the paper's protocol +22.9 pp [+10.0, +35.8] against
+    # linear_init 0 (docs/experiments.md). Gaussian and tanh actions; discrete ignores it.
     linear_init: 0.6
 train:
   rollout_steps: 64      # x 64 envs = 4096 samples per update

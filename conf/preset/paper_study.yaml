@@ -1,5 +1,5 @@
 # @package _global_
-# The paper's study on 2 CPU cores (issue 14): every learned arm trained with the
+# The paper's study on 2 CPU cores: every learned arm trained with the
 # CPU preset to 2M env steps (one thread per job, two jobs side by side), then
 # every arm evaluated on the paper's protocol: k = 1-6, at most 3,500 steps, 75
 # episodes per scene, deterministic, prediction-only, the same episodes for every
@@ -11,7 +11,7 @@
 defaults:
   - cpu
 train:
-  total_steps: 1998848   # 488 updates of 4096 samples: the budget of the learning issue
+  total_steps: 1998848   # 488 updates of 4096 samples: the 2M budget of the learning study
   threads: 1
 eval:
   splits: {seen: "igibson:train", unseen: "procedural:test"}

@@ -5,7 +5,7 @@ PPO updates the policy every ``train.rollout_steps`` steps, and with them the
 prediction head, on the true directions of the episodes still running. So the
 training-episode success of ``metrics.csv`` and ``episodes.csv`` measures a policy
 that adapts to the apartments in flight. The shorter the rollout, the more updates
-an episode spans (docs/learning.md: 0.32 frozen against 0.69 live at 128 x 32).
+an episode spans (docs/experiments.md: 0.32 frozen against 0.69 live at 128 x 32).
 
 This runs the checkpoint in the trainer twice from the same fresh episodes: every
 env is reset under the run's curriculum, once with the weights frozen and once
