@@ -73,7 +73,7 @@ def measure(cfg) -> dict:
         raise ConfigError("mosab bench adaptation needs checkpoint=<run dir or checkpoint file>")
     path = of(cfg)
     st = load(path)
-    run_cfg = config(st)
+    run_cfg = config(st, f"checkpoint {str(path)!r}")
     lr, head_weight = cfg.bench.adaptation.get("lr"), cfg.bench.adaptation.get("head_weight")
     keep_optimizer = lr is None or float(lr) == float(run_cfg.train.lr)  # its state holds the run's lr
     with open_dict(run_cfg):
