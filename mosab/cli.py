@@ -46,11 +46,16 @@ def main(argv: list[str] | None = None) -> int:
     what = None
     if command in TAKES_WHAT and args and "=" not in args[0] and not args[0].startswith("-"):
         what = args.pop(0)
+    from mosab.removed import REMOVED, REMOVED_ON
+
     for arg in args:  # the command is chosen by its word, not an override: `command=bench` alone would train
         key, _, value = arg.partition("=")
         if key in ("command", "what") and value != {"command": command, "what": what}[key]:
             return _fail(f"{arg!r} does not choose what runs: name it first, as in `mosab bench predictor ...` "
                          f"(this line runs `mosab {command}{' ' + what if what else ''}`)")
+        if key.lstrip("+~") in REMOVED:
+            return _fail(f"{key.lstrip('+~')} is a switch removed on {REMOVED_ON} (see docs/experiments.md); "
+                         f"drop {arg!r}")
     if command == "report":
         args = _report_args(args)
     if command == "bench":  # `mosab bench fuzz steps=N` is short for bench.steps=N

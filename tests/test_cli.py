@@ -66,6 +66,19 @@ def test_unknown_ablation_is_an_error_not_a_silent_baseline(tmp_path):
     assert "no_such_thing" in res.stderr and "grid_label" in res.stderr  # Hydra lists the options
 
 
+@pytest.mark.parametrize("args, key", [(["model.history_frame=heading"], "model.history_frame"),
+                                       (["+task.gt_kappa=3"], "task.gt_kappa"),
+                                       (["-m", "train.head_replay=0,100"], "train.head_replay")])
+def test_a_removed_switch_on_the_command_line_is_named_in_one_line(capsys, args, key):
+    from mosab.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "preset=smoke", *args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1
+    assert err[0].startswith(f"mosab: error: {key} is a switch removed on 2026-12-21 (see docs/experiments.md)")
+
+
 def test_ablation_guard_rejects_an_unapplied_ablation(capsys):
     from omegaconf import OmegaConf
 
