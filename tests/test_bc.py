@@ -1,5 +1,5 @@
-"""Behaviour cloning (the clone +ablation=target_hint_bc_moving starts from): the action's inverse, the clone's fit on data with
-a known answer, and the warm-up in which PPO leaves the cloned actor alone."""
+"""Behaviour cloning (where +ablation=target_hint_bc_moving starts): the action's inverse, the clone's
+fit on data with a known answer, and the warm-up in which PPO leaves the cloned actor alone."""
 from __future__ import annotations
 
 import numpy as np

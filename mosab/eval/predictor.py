@@ -200,8 +200,8 @@ def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
 
 
 def crop_slot(data: Dataset, cfg, closeness) -> np.ndarray:
-    """float32 [M, B]: a per-bin slot (``closeness``, e.g. :func:`mosab.mapping.frontier.target_path_closeness`) read off
-    each sample's coarse crop as the task reads it."""
+    """float32 [M, B]: a per-bin slot (``closeness``, e.g. the target slot's
+    :func:`~mosab.mapping.frontier.target_path_closeness`) read off each sample's coarse crop as the task reads it."""
     from mosab.mapping.palette import Palette
 
     nb = int(cfg.world.geodesic.num_bins)
