@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 
 from mosab import io
 from mosab.bench_sb3 import bench_sb3  # stable-baselines3, an optional extra, is imported only when it runs
-from mosab.bench_updates import fresh_batch, time_train_updates, train_update
+from mosab.bench_updates import time_train_updates, train_update
 from mosab.errors import ConfigError
 from mosab.precision import native_bf16
 from mosab.runinfo import cpu_model, set_threads
@@ -211,10 +211,10 @@ def count_flops(fn) -> int:
 
 
 def update_gflop(trainer) -> float:
-    """GFLOP of one full PPO update (every minibatch's forward and backward) on a fresh
-    batch: with the update's seconds, the rate its arithmetic runs at."""
-    batch = fresh_batch(trainer)
-    return count_flops(lambda: trainer.update(batch)) / 1e9
+    """GFLOP of one learning phase (the advantages, every minibatch's forward and backward) on a
+    fresh rollout: with that phase's seconds, the rate its arithmetic runs at."""
+    batch = trainer.rollout()
+    return count_flops(lambda: trainer.learn(batch)) / 1e9
 
 
 def matmul_gflop_per_s(bf16: bool, size: int = 1024, repeats: int = 5) -> float:

@@ -1,4 +1,4 @@
-"""Full PPO updates of mosab's trainer as ``mosab train`` runs them, timed: what both
+"""Full PPO iterations of mosab's trainer as ``mosab train`` runs them, timed: what both
 ``mosab bench train`` (:mod:`mosab.bench`) and ``mosab bench sb3``
 (:mod:`mosab.bench_sb3`) measure, kept here so that neither imports the other's module."""
 from __future__ import annotations
@@ -6,27 +6,14 @@ from __future__ import annotations
 import time
 
 
-def fresh_batch(trainer):
-    """A new rollout with its advantages, the modules back in training mode: what
-    ``mosab train`` hands to the update."""
-    trainer.modules.eval()
-    batch = trainer.collect()
-    trainer.advantages(batch)
-    trainer.modules.train()
-    return batch
-
-
 def train_update(trainer) -> float:
-    """One full PPO update as ``mosab train`` runs it (collect, advantages, update);
-    returns the seconds in the update phase."""
-    batch = fresh_batch(trainer)
-    t0 = time.perf_counter()
-    trainer.update(batch)
-    return time.perf_counter() - t0
+    """One training iteration as ``mosab train`` runs it (:meth:`mosab.train.ppo.Trainer.iterate`:
+    collect, advantages, update); returns the seconds of its learning phase (advantages and update)."""
+    return trainer.iterate()[3]
 
 
 def time_train_updates(trainer, updates: int) -> tuple[float, float]:
-    """(wall seconds, seconds in the update phase) of ``updates`` full updates; the
+    """(wall seconds, seconds in the learning phase) of ``updates`` full iterations; the
     trainer's env and forward timers count from zero over the same window."""
     trainer.timers.update(forward=0.0, env=0.0)
     t_update, t0 = 0.0, time.perf_counter()

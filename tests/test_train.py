@@ -521,13 +521,13 @@ def test_the_head_also_learns_from_each_minibatch_in_another_symmetry(tmp_path, 
     batch = tr.collect()
     tr.advantages(batch)
     seen: list = []
-    plain = tr._plain_head_loss
+    plain = tr.model.head.loss
 
-    def spy(mb, shared):
+    def spy(out, mb):
         seen.append(mb.select("coarse_map", "waypoint_bin").clone())
-        return plain(mb, shared)
+        return plain(out, mb)
 
-    tr._plain_head_loss = spy
+    tr.model.head.loss = spy
     tr.update(batch)
     assert len(seen) == 2 * tr.cfg.train.epochs * (batch.numel() // tr.cfg.train.minibatch)
     for mb, other in zip(seen[0::2], seen[1::2]):

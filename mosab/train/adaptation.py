@@ -20,7 +20,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-import torch
 from omegaconf import open_dict
 
 from mosab.agents.checkpoint_io import check_model, config, load, of
@@ -48,8 +47,7 @@ def first_episodes(run_cfg, st: dict, live: bool, keep_optimizer: bool) -> dict:
         limit = math.ceil(tr.task.task_cfg.max_steps / int(run_cfg.train.rollout_steps)) + 1  # the training episodes
         updates = 0
         for _ in range(limit):
-            tr.modules.eval()
-            batch = tr.collect()
+            batch = tr.rollout()
             nxt = batch["next"]
             done = nxt["done"].squeeze(-1).numpy()
             for e in np.flatnonzero(np.isnan(success) & done.any(1)):
@@ -58,11 +56,8 @@ def first_episodes(run_cfg, st: dict, live: bool, keep_optimizer: bool) -> dict:
                 pred[e] = bool(nxt["pred_episode"][e, t].item())
             if not np.isnan(success).any():
                 break
-            if live:
-                tr.advantages(batch)
-                tr.modules.train()
-                with torch.random.fork_rng():  # the same action noise as the frozen run: only the weights differ
-                    tr.update(batch)
+            if live:  # the same action noise as the frozen run: only the weights differ
+                tr.learn(batch, keep_rng=True)
                 updates += 1
     return {"success": success, "pred": pred, "updates": updates}
 

@@ -4,10 +4,11 @@ One readable loop (after CleanRL's ppo_continuous_action and torchrl's PPO
 recipe): collect ``rollout_steps`` from the batched env with the current policy,
 estimate advantages with GAE from the values stored during the rollout, then
 ``epochs`` passes of minibatch updates of L_ppo + lambda * L_pred, the encoder
-run once per minibatch (ClipPPOLoss is given only the heads).
+run once per minibatch (ClipPPOLoss is given only the heads): :meth:`Trainer.iterate`.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import signal
 import threading
@@ -109,7 +110,8 @@ class Trainer:
             raise ConfigError(f"train.head_augment must be one of {', '.join(AUGMENTS)}, got {self.head_augment!r}")
         if self.model.head is None:
             self.head_augment = "none"
-        if int(t.get("actor_warmup_updates", 0)) < 0:
+        self.actor_warmup_updates = int(t.get("actor_warmup_updates", 0))
+        if self.actor_warmup_updates < 0:
             raise ConfigError(f"train.actor_warmup_updates must be >= 0 updates (0: off), got {t.actor_warmup_updates}")
         self.env_steps, self.updates = 0, 0
         self.best_score = -math.inf
@@ -188,12 +190,15 @@ class Trainer:
         return lr
 
     def update(self, batch: TensorDict) -> dict:
+        """PPO's update, as CleanRL's loop: ``epochs`` passes over the batch in random minibatches,
+        each through the encoder once, ClipPPOLoss on the actor and critic plus ``head_weight`` times
+        :meth:`head_loss`, one clipped Adam step; returns the stats averaged over the minibatches."""
         t, m = self.cfg.train, self.model
         lr = self.learning_rate()
         for group in self.optim.param_groups:
             group["lr"] = lr
         flat = self._scaled_maps(batch.exclude("next").reshape(-1).clone(False))
-        warmup = self.updates < int(t.get("actor_warmup_updates", 0))  # the critic catches up; the actor waits
+        warmup = self.updates < self.actor_warmup_updates  # the critic catches up; PPO leaves the actor alone
         sums: dict[str, float] = {}
         count = 0
         for _ in range(int(t.epochs)):
@@ -207,48 +212,45 @@ class Trainer:
                 mb["map_feat"] = feat.detach() if warmup else feat
                 lv = self.loss(mb)
                 loss = lv["loss_critic"] if warmup else sum(lv[k] for k in LOSS_KEYS)
+                step = {}
                 if m.head is not None:
-                    l_pred = self._head_loss(mb, feat)
-                    loss = loss + self.head_weight * l_pred
-                    sums["loss_pred"] = sums.get("loss_pred", 0.0) + float(l_pred.detach())
+                    step["loss_pred"] = self.head_loss(mb, feat)
+                    loss = loss + self.head_weight * step["loss_pred"]
                 if not torch.isfinite(loss):
                     raise FloatingPointError(f"non-finite loss at update {self.updates}")
                 self.optim.zero_grad(set_to_none=True)
                 loss.backward()
                 # the norm before clipping: above train.max_grad_norm every step is scaled down
-                sums["grad_norm"] = sums.get("grad_norm", 0.0) + float(
-                    torch.nn.utils.clip_grad_norm_(self.modules.parameters(), float(t.max_grad_norm)))
+                step["grad_norm"] = torch.nn.utils.clip_grad_norm_(self.modules.parameters(), float(t.max_grad_norm))
                 self.optim.step()
-                for k in (*LOSS_KEYS, "entropy", "clip_fraction"):
-                    if k in lv.keys():
-                        sums[k] = sums.get(k, 0.0) + float(lv[k].detach())
+                step.update((k, lv[k]) for k in (*LOSS_KEYS, "entropy", "clip_fraction") if k in lv.keys())
+                for k, v in step.items():
+                    sums[k] = sums.get(k, 0.0) + float(v.detach())
                 count += 1
         out = {k: v / max(count, 1) for k, v in sums.items()}
         if self.lr_schedule != "constant":  # a constant run's metrics keep their columns
             out["lr"] = lr
         return out
 
-    def _head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
-        """The head's mean loss on a minibatch, and on a copy in another of the view's
-        symmetries with ``train.head_augment``. ``shared``: the minibatch's map features if
-        already computed (None: the encoder runs here); its gradient reaches the
-        encoder under the gradient-stopping rule."""
-        loss = self._plain_head_loss(mb, shared)
+    def head_loss(self, mb: TensorDict, feat: torch.Tensor) -> torch.Tensor:
+        """The head's mean loss on a minibatch whose map features are ``feat`` (their gradient
+        reaches the encoder under the gradient-stopping rule); with ``train.head_augment`` the mean
+        with that on a copy in another of the view's symmetries, encoded anew."""
+        m = self.model
+
+        def on(sample: TensorDict, shared: torch.Tensor) -> torch.Tensor:
+            feat = self.grad_stop(shared, sample["pred_episode"])
+            return m.head.loss(m.head(m.head_input(feat, sample["state"])).float(), sample).mean()
+
+        loss = on(mb, feat)
         if self.head_augment != "none":  # the same samples mirrored and / or turned, for the head alone
             tc = self.task.task_cfg
             flip, quarters = other_symmetries(self.head_augment, mb.batch_size[0])  # torch's RNG: checkpointed
-            other = transform_batch(mb, (self.model.num_bins, tc.history, tc.num_categories), flip, quarters)
-            loss = 0.5 * (loss + self._plain_head_loss(other, None))
-        return loss
-
-    def _plain_head_loss(self, mb: TensorDict, shared: torch.Tensor | None) -> torch.Tensor:
-        m = self.model
-        if shared is None:
+            other = transform_batch(mb, (m.num_bins, tc.history, tc.num_categories), flip, quarters)
             with self._autocast():
-                m.encoder(mb)
-            shared = mb["map_feat"].float()
-        feat = self.grad_stop(shared, mb["pred_episode"])
-        return m.head.loss(m.head(m.head_input(feat, mb["state"])).float(), mb).mean()
+                m.encoder(other)
+            loss = 0.5 * (loss + on(other, other["map_feat"].float()))
+        return loss
 
     def _scaled_maps(self, td: TensorDict) -> TensorDict:
         """The batch's map crops as the encoders compute on them (bf16 when autocast
@@ -261,41 +263,58 @@ class Trainer:
         return td
 
     # -- the loop ---------------------------------------------------------------------
+    def rollout(self) -> TensorDict:
+        """A rollout of the current policy, in eval mode (BatchNorm on its running statistics)."""
+        self.modules.eval()
+        return self.collect()
+
+    def learn(self, batch: TensorDict, keep_rng: bool = False) -> dict:
+        """The advantages of a rollout (still in eval mode), then the update in train mode, stopped
+        at the first non-finite loss or parameter; ``keep_rng``: the update draws from a fork of
+        torch's RNG, so the next rollout draws as without it."""
+        self.advantages(batch)
+        self.modules.train()
+        try:
+            with torch.random.fork_rng() if keep_rng else contextlib.nullcontext():
+                stats = self.update(batch)
+        except FloatingPointError:
+            raise self._diverged("the loss is not finite") from None
+        self._check_finite()  # before anything is saved: latest.pt keeps the last good weights
+        return stats
+
+    def iterate(self) -> tuple[TensorDict, dict, float, float]:
+        """One training iteration: :meth:`rollout`, then :meth:`learn` on it; returns the batch,
+        the update's stats and the seconds of each part."""
+        t0 = time.perf_counter()
+        batch = self.rollout()
+        t1 = time.perf_counter()
+        stats = self.learn(batch)
+        return batch, stats, t1 - t0, time.perf_counter() - t1
+
     def train(self) -> dict:
         t = self.cfg.train
         per_update = self.task.num_envs * int(t.rollout_steps)
-        total = int(t.total_steps)
-        if total < per_update:
-            raise ConfigError(f"train.total_steps={total} is below one rollout ({per_update} env steps)")
+        budget = int(t.total_steps)
+        if budget < per_update:
+            raise ConfigError(f"train.total_steps={budget} is below one rollout ({per_update} env steps)")
         checkpoint.maybe_resume(self)
-        progress = Progress(total, str(t.progress), start=self.env_steps, label=str(self.cfg.arm))
+        progress = Progress(budget, str(t.progress), start=self.env_steps, label=str(self.cfg.arm))
         self._sitting_start = time.perf_counter()
         with _SignalFlag(signal.SIGTERM, signal.SIGUSR2) as stop:  # SLURM preemption; submitit's time-limit warning
-            while self.env_steps + per_update <= total:
-                t0 = time.perf_counter()
-                self.modules.eval()
-                batch = self.collect()
-                t1 = time.perf_counter()
-                self.advantages(batch)  # still in eval mode: BatchNorm uses its running statistics
-                self.modules.train()
-                try:
-                    stats = self.update(batch)
-                except FloatingPointError:
-                    raise self._diverged("the loss is not finite") from None
-                self._check_finite()  # before anything is saved: latest.pt keeps the last good weights
-                t2 = time.perf_counter()
+            while self.env_steps + per_update <= budget:
+                batch, stats, t_collect, t_update = self.iterate()
                 self.env_steps += per_update
                 self.updates += 1
                 self.curriculum.env_steps = self.env_steps
-                row = self._log(batch, stats, t1 - t0, t2 - t1)
+                row = self._log(batch, stats, t_collect, t_update)
                 if int(t.eval_every) and self.updates % int(t.eval_every) == 0:
                     row.update(self.periodic_eval())
                 self.metrics.write(row)
-                saved = self.updates % int(t.checkpoint_every) == 0 or self.env_steps + per_update > total
+                saved = self.updates % int(t.checkpoint_every) == 0 or self.env_steps + per_update > budget
                 if saved or stop.received:
                     checkpoint.save(self, row)
                 progress.update(self.env_steps, row)
-                if stop.received and self.env_steps + per_update <= total:
+                if stop.received and self.env_steps + per_update <= budget:
                     progress.close()
                     stop.forward()  # e.g. submitit's SIGUSR2 handler requeues the job, which resumes from latest.pt
                     raise Stopped(f"{stop.name}: stopped after update {self.updates} ({self.env_steps} env steps) "
