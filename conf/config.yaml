@@ -78,7 +78,9 @@ model:
   fusion: late           # late (state MLP + narrow LayerNorm'd map projection) | early (the paper's SB3 MLP)
   hidden: 64             # actor and critic MLP width
   map_proj: 32           # width of the map projection in late fusion
-  init: null             # a file of `mosab bench predictor bench.predictor.save=<file>`: pre-trained encoder + head
+  # null | pretrain: the supervised start of the `pretrain:` section, found in its cache or made there |
+  # a file (a clone of `mosab pretrain pretrain.out=<file>`); its env steps count toward train.total_steps
+  init: null
   # true: the state vector ends in a target slot, per direction bin exp(-d / 3 m) of the shortest
   # path over the coarse crop's free space to a still-wanted target the map shows
   # (mosab/mapping/frontier.py::target_path_closeness); what SGoLAM plans along once it has seen
@@ -143,9 +145,9 @@ bench:
     budget: default      # tiny | default (<= 15 min on 2 cores) | large (3x the train data, the same test data)
     epochs: null         # supervised epochs (null: the budget's)
     lr: 5.0e-4           # Adam, for variants A and B
-    save: null           # a file: variant A's encoder + head, for `model.init=<file>`
     # > 0: variant A's actor also learns the behaviour's actions (behaviour cloning: squared error of its
-    # mean action, this weight against the head's cross-entropy), and save= keeps it (+ablation=target_hint_bc_moving)
+    # mean action, this weight against the head's cross-entropy); with model.init=<file> or pretrain the bench
+    # also scores that clone (P_clone_head, P_clone_actor)
     actor_weight: 0.0
     # the clone learns only from commands at least this fast (a fraction of full speed): 0.1 leaves out
     # SGoLAM's opening scan and turns in place, which a clone repeats for ever (docs/experiments.md)
@@ -159,6 +161,21 @@ bench:
     augment: none
     train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
     cache: null          # a folder: keep the datasets there and read them back when nothing that makes them changed
+
+pretrain:                # `mosab pretrain`, model.init=pretrain (mosab/train/pretrain.py): the clone a run starts from
+  teacher: sgolam        # a registered agent (`mosab list`) drives the envs of the training task
+  action_noise: 0.3      # Gaussian noise on its commands: the data also shows recoveries from its mistakes
+  num_envs: 16           # the teacher's envs (not world.num_envs)
+  steps: 27000           # env steps per env: x num_envs = the teacher env steps, part of train.total_steps
+  stride: 2              # every stride-th step is a sample
+  epochs: 8
+  lr: 5.0e-4             # Adam
+  augment: mirror_rot90  # none | mirror | rot90 | mirror_rot90: each sample also mirrored and / or turned
+  actor_weight: 1.0      # > 0: the actor clones the teacher's commands (this weight against the head's loss)
+  actor_min_linear: 0.1  # ... those at least this fast (a fraction of full speed): not SGoLAM's turns in place
+  seed: ${seed}          # the run's: a seed interval covers the whole pipeline
+  cache: "${oc.env:MOSAB_CACHE,'~/.cache/mosab'}/pretrain"  # clones by the hash of all that decides them
+  out: null              # a file: also write the clone there (for model.init=<file>)
 
 show:
   out: reports/world     # `mosab show world` writes its pictures and page here

@@ -10,6 +10,7 @@ from hydra import compose, initialize_config_module
 from mosab.agents.actions import DiffDriveGaussian, DiffDriveTanh, Discrete
 from mosab.errors import ConfigError
 from mosab.eval import predictor
+from mosab.train import teacher_data as td
 from mosab.task.core import StateInputs
 from mosab.task.state import state_dim_of
 from mosab.train.ppo import Trainer
@@ -39,7 +40,7 @@ def test_the_tanh_action_centres_on_the_squashed_mean_and_discrete_actions_canno
         Discrete().from_env(torch.zeros(1, 2))
 
 
-def _turn_dataset(cfg, n: int, seed: int) -> predictor.Dataset:
+def _turn_dataset(cfg, n: int, seed: int) -> td.Dataset:
     """Crops lit on the left or the right half; the behaviour turns towards the lit side at
     0.8 and drives at 0.5. The state is noise: only the map says which way to turn."""
     rng = np.random.default_rng(seed)
@@ -52,7 +53,7 @@ def _turn_dataset(cfg, n: int, seed: int) -> predictor.Dataset:
     nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
     dim = state_dim_of(StateInputs.of(cfg.model).slots(nb, hist, cats))
     action = np.stack([np.full(n, 0.5), np.where(left, 0.8, -0.8)], 1).astype(np.float32)
-    return predictor.Dataset(coarse, fine, rng.standard_normal((n, dim)).astype(np.float32) * 0.1,
+    return td.Dataset(coarse, fine, rng.standard_normal((n, dim)).astype(np.float32) * 0.1,
                              rng.integers(0, nb, n), np.zeros(n, np.int64), np.zeros(n, bool), np.zeros(n, bool),
                              action)
 
@@ -62,17 +63,17 @@ def test_behaviour_cloning_learns_the_turn_the_map_shows():
     nb, hist, cats = int(cfg.world.geodesic.num_bins), int(cfg.task.history), int(cfg.task.num_categories)
     train, test = _turn_dataset(cfg, 512, 0), _turn_dataset(cfg, 256, 1)
     torch.manual_seed(0)
-    net = predictor._Net(predictor._new_model(cfg, train, nb, hist, cats))
+    net = td.Net(td.new_model(cfg, train, nb, hist, cats))
     before = predictor.action_scores(predictor._predict_actions(net, test), test, "bc")
-    predictor.train_supervised(net, train, epochs=6, lr=2e-3, seed=0, actor_weight=1.0)
+    td.train_supervised(net, train, epochs=6, lr=2e-3, seed=0, actor_weight=1.0)
     after = predictor.action_scores(predictor._predict_actions(net, test), test, "bc")
     assert after["bc_turn_agree"] > 0.95 and before["bc_turn_agree"] < 0.9
     assert after["bc_mse"] < 0.1 * after["bc_mse_mean_command"]  # the baseline: SGoLAM's mean command, 0.32
     # without the actor's term the actor is left as it was
     torch.manual_seed(0)
-    plain = predictor._Net(predictor._new_model(cfg, train, nb, hist, cats))
+    plain = td.Net(td.new_model(cfg, train, nb, hist, cats))
     start = {k: v.clone() for k, v in plain.actor.state_dict().items()}
-    predictor.train_supervised(plain, train, epochs=1, lr=2e-3, seed=0)
+    td.train_supervised(plain, train, epochs=1, lr=2e-3, seed=0)
     assert all(torch.equal(v, start[k]) for k, v in plain.actor.state_dict().items())
 
 
@@ -87,9 +88,9 @@ def test_the_clone_leaves_out_commands_slower_than_actor_min_linear():
     clones = {}
     for min_linear in (0.0, 0.1):
         torch.manual_seed(0)
-        net = predictor._Net(predictor._new_model(cfg, train, nb, hist, cats))
-        cloned = predictor.clone_mask(train, min_linear)
-        predictor.train_supervised(net, train, epochs=6, lr=2e-3, seed=0, actor_weight=1.0, cloned=cloned)
+        net = td.Net(td.new_model(cfg, train, nb, hist, cats))
+        cloned = td.clone_mask(train, min_linear)
+        td.train_supervised(net, train, epochs=6, lr=2e-3, seed=0, actor_weight=1.0, cloned=cloned)
         clones[min_linear] = predictor._predict_actions(net, test)
     filtered = predictor.action_scores(clones[0.1], test, "bc")
     assert filtered["bc_turn_agree"] > 0.95 and abs(clones[0.1][:, 0].mean() - 0.5) < 0.1
@@ -99,9 +100,9 @@ def test_the_clone_leaves_out_commands_slower_than_actor_min_linear():
 def test_without_actor_min_linear_every_command_is_cloned_with_it_only_the_fast_ones():
     data = _turn_dataset(config(), 4, 0)
     data.action[:] = [[-0.2, 0.5], [0.0, 1.0], [0.05, 0.0], [0.8, -0.3]]
-    assert predictor.clone_mask(data, 0.0).tolist() == [True, True, True, True]  # reversing ones too
-    assert predictor.clone_mask(data, 0.1).tolist() == [False, False, False, True]
-    assert predictor.clone_mask(data, 0.8).tolist() == [False, False, False, True]  # at least as fast
+    assert td.clone_mask(data, 0.0).tolist() == [True, True, True, True]  # reversing ones too
+    assert td.clone_mask(data, 0.1).tolist() == [False, False, False, True]
+    assert td.clone_mask(data, 0.8).tolist() == [False, False, False, True]  # at least as fast
 
 
 def test_the_warm_up_trains_the_critic_and_leaves_the_actor_as_it_was(tmp_path):

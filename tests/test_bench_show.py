@@ -149,19 +149,31 @@ def test_bench_sb3_without_stable_baselines3_is_a_config_error(monkeypatch):
 
 
 def test_bench_predictor_contract(tmp_path):
-    """Datasets from SGoLAM rollouts; variants A-D scored on unseen apartments (tiny budget)."""
-    run_dir = tmp_path / "train"
+    """Datasets from SGoLAM rollouts; variants A-D and a clone's (P) scored on unseen apartments
+    (tiny budget); the bench writes no clone, it reads the one `mosab pretrain` keeps."""
+    run_dir, cache = tmp_path / "train", f"pretrain.cache={tmp_path}/clones"
     res = run_mosab("train", "preset=smoke", "eval.after_train=false", "train.eval_every=0", "train.head_augment=rot90",
                     f"hydra.run.dir={run_dir}", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
-    res = run_mosab("bench", "predictor", "preset=smoke", "bench.predictor.budget=tiny", f"checkpoint={run_dir}",
-                    f"bench.predictor.save={tmp_path}/init.pt", "bench.predictor.actor_weight=1.0",
-                    f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    bench = ("bench", "predictor", "preset=smoke", "bench.predictor.budget=tiny", "model.init=pretrain", cache)
+    missing = run_mosab(*bench, f"hydra.run.dir={tmp_path}/none", cwd=tmp_path)
+    assert missing.returncode == 2 and "holds no clone of this config" in missing.stderr
+    res = run_mosab("pretrain", "preset=smoke", "pretrain.steps=48", "pretrain.epochs=1", "pretrain.actor_min_linear=0",
+                    cache, f"pretrain.out={tmp_path}/init.pt", f"hydra.run.dir={tmp_path}/pre", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
+    clone = json.loads(res.stdout.strip().splitlines()[-1])["path"]
+    before = sorted(p for p in tmp_path.rglob("*") if p.relative_to(tmp_path).parts[0] != "run")
+    res = run_mosab(*bench, "pretrain.steps=48", "pretrain.epochs=1", "pretrain.actor_min_linear=0",
+                    f"checkpoint={run_dir}", "bench.predictor.actor_weight=1.0", f"hydra.run.dir={tmp_path}/run",
+                    cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert sorted(p for p in tmp_path.rglob("*") if p.relative_to(tmp_path).parts[0] != "run") == before
     result = json.loads(res.stdout.strip().splitlines()[-1])
+    assert result["clone"] == clone and "saved" not in result
     assert result["what"] == "predictor" and result["behaviour"] == "sgolam" and result["label"] == "sight"
     assert result["train_samples"] > 0 and result["test_samples"] > 0
-    for variant in ("A_scratch", "B_frozen_encoder", "C_checkpoint_head", "D_majority", "D_mapped_bearing", "D_target_path"):
+    for variant in ("A_scratch", "B_frozen_encoder", "C_checkpoint_head", "D_majority", "D_mapped_bearing", "D_target_path",
+                    "P_clone_head"):
         for key in ("top1", "within1", "top1_target_mapped", "top1_target_unmapped"):
             value = result[f"{variant}_{key}"]
             assert value != value or 0.0 <= value <= 1.0  # NaN only when no test sample is of that kind
@@ -171,8 +183,8 @@ def test_bench_predictor_contract(tmp_path):
     assert 0.0 <= result["C_checkpoint_head_symmetric_top1"] <= 1.0 and "A_scratch_symmetric_top1" not in result
     for key in ("top1_target_mapped", "top1_target_unmapped"):
         assert key in result
-    assert result["saved"] == f"{tmp_path}/init.pt" and result["actor_weight"] == 1.0
-    for actor in ("A_actor", "C_checkpoint_actor"):  # the clone's and the checkpoint's commands against SGoLAM's
+    assert result["actor_weight"] == 1.0
+    for actor in ("A_actor", "C_checkpoint_actor", "P_clone_actor"):  # the clones' and the checkpoint's commands
         assert result[f"{actor}_mse"] >= 0 and result[f"{actor}_mse_mean_command"] >= 0
         turn = result[f"{actor}_turn_agree"]
         assert turn != turn or 0.0 <= turn <= 1.0
@@ -191,7 +203,7 @@ def test_bench_predictor_rejects_an_unknown_behaviour(tmp_path):
 
 
 def _check_model_init(path, tmp_path):
-    """model.init loads variant A's encoder and head into a new trainer; a mismatching model is refused."""
+    """model.init loads a clone's encoder, head and actor into a new trainer; a mismatching model is refused."""
     import torch
     from hydra import compose, initialize_config_module
 
@@ -280,6 +292,7 @@ def test_relabelled_rollouts_follow_the_checkpoint_and_record_the_behaviours_com
     from hydra import compose, initialize_config_module
 
     from mosab.eval import predictor
+    from mosab.train import teacher_data
 
     run_dir, hint = tmp_path / "train", "+ablation=target_hint"
     res = run_mosab("train", "preset=smoke", hint, "eval.after_train=false", "train.eval_every=0",
@@ -288,11 +301,9 @@ def test_relabelled_rollouts_follow_the_checkpoint_and_record_the_behaviours_com
     with initialize_config_module("mosab.conf", version_base="1.3"):
         cfg = compose("config", overrides=["command=bench", "preset=smoke", hint, "bench.predictor.behaviour=oracle",
                                            f"checkpoint={run_dir}"])
-    own = predictor._rollouts(cfg, 24, 1, 0)  # the oracle drives
-    cfg.bench.predictor.behaviour = "checkpoint"
-    driven = predictor._rollouts(cfg, 24, 1, 0)  # the checkpoint drives
-    cfg.bench.predictor.behaviour = "oracle"
-    relabelled = predictor._rollouts(cfg, 24, 1, 0, driver=str(run_dir))
+    own = teacher_data.rollouts(cfg, 24, 1, 0, "oracle", 0.0)  # the oracle drives
+    driven = teacher_data.rollouts(cfg, 24, 1, 0, "checkpoint", 0.0)  # the checkpoint drives
+    relabelled = teacher_data.rollouts(cfg, 24, 1, 0, "oracle", 0.0, driver=str(run_dir))
     n = int(cfg.world.num_envs)
     assert np.array_equal(relabelled.coarse, driven.coarse) and np.array_equal(relabelled.state, driven.state)
     assert not np.array_equal(relabelled.coarse, own.coarse)

@@ -26,6 +26,14 @@ def test_unknown_command_is_a_clear_error():
     assert "unknown command 'trian'" in res.stderr and "bench" in res.stderr
 
 
+def test_pretrain_is_a_command_and_a_bad_pretrain_section_is_one_line(tmp_path):
+    assert "pretrain" in run_mosab("--help").stdout
+    for bad, message in (("pretrain.augment=flip", "pretrain.augment must be one of none, mirror, rot90, mirror_rot90"),
+                         ("pretrain.teacher=nobody", "sgolam")):
+        res = run_mosab("pretrain", "preset=smoke", bad, f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+        assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
+
+
 def test_a_command_override_that_disagrees_with_the_command_word_is_refused(tmp_path):
     # without the word, `command=bench what=predictor` used to train under the bench's name
     res = run_mosab("command=bench", "what=predictor", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)

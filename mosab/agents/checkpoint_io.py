@@ -117,31 +117,32 @@ def load_model(st: dict, task) -> SearchModel:
 
 
 def write_init(path: str | Path, model: SearchModel, meta: dict, actor: bool = False) -> Path:
-    """Save a (pre-trained) encoder and head, and with ``actor`` the actor (behaviour
-    cloning), as a ``model.init`` file."""
+    """Save a pre-trained encoder and head (where the model has one), and with ``actor`` the
+    actor (behaviour cloning), as a ``model.init`` file."""
     from mosab import io
 
-    st = {"encoder": model.encoder.state_dict(), "head": model.head.state_dict(), "meta": dict(meta)}
+    st = {"encoder": model.encoder.state_dict(), "meta": dict(meta)}
+    if model.head is not None:
+        st["head"] = model.head.state_dict()
     if actor:
         st["actor"] = model.actor.state_dict()
     return io.atomic_write(Path(path), lambda p: torch.save(st, p))
 
 
 def load_init(model: SearchModel, path: str | Path) -> dict:
-    """Initialise ``model``'s encoder and head, and its actor where the file has one, from a
-    ``model.init`` file (written by ``mosab bench predictor bench.predictor.save=<file>``);
-    returns its metadata."""
+    """Initialise ``model``'s encoder, its head and, where the file has one, its actor from a
+    ``model.init`` file (a clone of ``mosab pretrain``); returns its metadata."""
     path = Path(path).expanduser()
     if not path.is_file():
-        raise ConfigError(f"model.init {str(path)!r} not found; write one with `mosab bench predictor preset=cpu "
-                          f"bench.predictor.save={path}` or set model.init=null")
+        raise ConfigError(f"model.init {str(path)!r} not found; make a clone with `mosab pretrain pretrain.out={path}` "
+                          f"(or set model.init=pretrain or null)")
     st = load(path)
-    if not {"encoder", "head"} <= set(st) or model.head is None:
-        raise ConfigError(f"model.init {str(path)!r}: needs an encoder and a head (a file of bench.predictor.save) "
-                          f"and a model with a prediction head")
-    targets = [("encoder", model.encoder), ("head", model.head)]
-    if "actor" in st:  # behaviour cloning (bench.predictor.actor_weight)
-        targets.append(("actor", model.actor))
+    if "encoder" not in st or ("head" in st) != (model.head is not None):
+        has = ("a head" if "head" in st else "no head") + ("" if "encoder" in st else " and no encoder")
+        raise ConfigError(f"model.init {str(path)!r}: the file holds {has}, the configured model has "
+                          f"{'one' if model.head is not None else 'none'}; pre-train with this model "
+                          f"(`mosab pretrain` with its overrides)")
+    targets = [("encoder", model.encoder)] + [(k, getattr(model, k)) for k in ("head", "actor") if k in st]
     for name, module in targets:
         have = {k: tuple(v.shape) for k, v in module.state_dict().items()}
         got = {k: tuple(v.shape) for k, v in st[name].items()}

@@ -73,6 +73,7 @@ def measure(cfg) -> dict:
     keep_optimizer = lr is None or float(lr) == float(run_cfg.train.lr)  # its state holds the run's lr
     with open_dict(run_cfg):
         run_cfg.train.threads = int(cfg.train.threads)
+        run_cfg.model.init = None  # the checkpoint's weights replace any start: no clone to find or make
         if lr is not None:
             run_cfg.train.lr = float(lr)
         if head_weight is not None and run_cfg.model.head.get("weight") is not None:

@@ -5,6 +5,8 @@ recipe): collect ``rollout_steps`` from the batched env with the current policy,
 estimate advantages with GAE from the values stored during the rollout, then
 ``epochs`` passes of minibatch updates of L_ppo + lambda * L_pred, the encoder
 run once per minibatch (ClipPPOLoss is given only the heads): :meth:`Trainer.iterate`.
+``train.total_steps`` is the whole budget: PPO runs on what the pre-training of
+``model.init`` (:mod:`mosab.train.pretrain`) leaves of it.
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ from mosab.progress import Progress
 from mosab.registry import get
 from mosab.task.core import StateInputs, build_task
 from mosab.task.torchrl_env import MultiObjectSearchEnv
-from mosab.train import checkpoint
+from mosab.train import checkpoint, pretrain
 from mosab.train.logger import CsvLog
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
@@ -86,11 +88,10 @@ class Trainer:
         tc = self.task.task_cfg
         self.model: SearchModel = build_model(cfg, self.task.observe(), self.task.num_bins, tc.history,
                                               tc.num_categories)
-        self.pretrain_env_steps = 0  # env steps spent on the data of model.init: they count toward a budget
-        if cfg.model.get("init"):  # a supervised pre-train of the encoder and head (a fresh run; resume overwrites)
-            from mosab.agents.checkpoint_io import load_init
-
-            self.pretrain_env_steps = int(load_init(self.model, cfg.model.init).get("pretrain_env_steps", 0))
+        # model.init: a supervised start (mosab/train/pretrain.py; a resumed run's checkpoint overwrites it); its
+        # env steps count toward train.total_steps
+        self.pretrain = pretrain.initialise(self.model, cfg)
+        self.pretrain_env_steps = self.pretrain["pretrain_env_steps"]
         self.modules = self.model.modules().to(self.device)
         if bool(t.channels_last):
             self.model.encoder.to(memory_format=torch.channels_last)
@@ -181,12 +182,12 @@ class Trainer:
         batch["advantage"], batch["value_target"] = adv, target
 
     def learning_rate(self) -> float:
-        """``train.lr`` under ``train.lr_schedule``: constant, or linear from it towards 0 at
-        ``train.total_steps`` (CleanRL's annealing; a resumed run with a larger total follows
-        the new total from where it stands)."""
+        """``train.lr`` under ``train.lr_schedule``: constant, or linear from it towards 0 at the
+        end of the budget (CleanRL's annealing; a resumed run with a larger total follows the new
+        total from where it stands)."""
         lr = float(self.cfg.train.lr)
         if self.lr_schedule == "linear":
-            lr *= max(0.0, 1.0 - self.env_steps / int(self.cfg.train.total_steps))
+            lr *= max(0.0, 1.0 - self.env_steps / self.ppo_budget())
         return lr
 
     def update(self, batch: TensorDict) -> dict:
@@ -291,12 +292,18 @@ class Trainer:
         stats = self.learn(batch)
         return batch, stats, t1 - t0, time.perf_counter() - t1
 
+    def ppo_budget(self) -> int:
+        """PPO's env steps: ``train.total_steps`` less those of the pre-training (model.init)."""
+        return int(self.cfg.train.total_steps) - self.pretrain_env_steps
+
     def train(self) -> dict:
         t = self.cfg.train
         per_update = self.task.num_envs * int(t.rollout_steps)
-        budget = int(t.total_steps)
+        budget = self.ppo_budget()
         if budget < per_update:
-            raise ConfigError(f"train.total_steps={budget} is below one rollout ({per_update} env steps)")
+            raise ConfigError(f"train.total_steps={int(t.total_steps)} leaves {budget} env steps for PPO after the "
+                              f"pre-training's {self.pretrain_env_steps}, below one rollout ({per_update}); "
+                              f"set train.total_steps >= {self.pretrain_env_steps + per_update}")
         checkpoint.maybe_resume(self)
         progress = Progress(budget, str(t.progress), start=self.env_steps, label=str(self.cfg.arm))
         self._sitting_start = time.perf_counter()
@@ -320,7 +327,7 @@ class Trainer:
                     raise Stopped(f"{stop.name}: stopped after update {self.updates} ({self.env_steps} env steps) "
                                   f"with a checkpoint; continue with `mosab resume {self.run_dir}`")
         progress.close()
-        summary = {"env_steps": self.env_steps, "pretrain_env_steps": self.pretrain_env_steps,
+        summary = {"env_steps": self.env_steps, **self.pretrain,
                    "updates": self.updates, "wall_s": round(self.wall_s(), 1),
                    "best_eval_success": None if self.best_score == -math.inf else self.best_score}
         io.write_json(self.run_dir / "train_summary.json", summary)
