@@ -310,8 +310,9 @@ def test_relabelled_rollouts_follow_the_checkpoint_and_record_the_behaviours_com
     np.testing.assert_allclose(relabelled.action[:n], own.action[:n])  # the same first state: the oracle's command
     assert not np.allclose(relabelled.action, driven.action)
     common = ("bench", "predictor", "preset=smoke", hint, "bench.predictor.budget=tiny", f"bench.predictor.relabel={run_dir}")
-    res = run_mosab(*common, "bench.predictor.actor_weight=1.0", "bench.predictor.actor_min_linear=0.1",
-                    f"hydra.run.dir={tmp_path}/b", cwd=tmp_path)
+    # the oracle labels: in 48 steps SGoLAM's commands are all its opening scan, which actor_min_linear leaves out
+    res = run_mosab(*common, "bench.predictor.behaviour=oracle", "bench.predictor.actor_weight=1.0",
+                    "bench.predictor.actor_min_linear=0.1", f"hydra.run.dir={tmp_path}/b", cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-3000:]
     result = json.loads(res.stdout.strip().splitlines()[-1])
     assert 0 < result["A_actor_samples_frac"] <= 1
