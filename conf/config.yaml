@@ -162,7 +162,7 @@ bench:
     train_scenes: null   # training-data apartment pool (null: scenes.num_scenes); the test data keeps scenes.num_scenes
     cache: null          # a folder: keep the datasets there and read them back when nothing that makes them changed
 
-pretrain:                # `mosab pretrain`, model.init=pretrain (mosab/train/pretrain.py): the clone a run starts from
+pretrain:                # `mosab pretrain`, model.init=pretrain (mosab/pretrain/stage.py): the clone a run starts from
   teacher: sgolam        # a registered agent (`mosab list`) drives the envs of the training task
   action_noise: 0.3      # Gaussian noise on its commands: the data also shows recoveries from its mistakes
   num_envs: 16           # the teacher's envs (not world.num_envs)

@@ -136,7 +136,7 @@ def _require_sb3() -> None:
 def _env_args(cfg) -> dict:
     """One gym env's settings as plain data (they pickle into SubprocVecEnv's workers): the
     training episodes, as mosab's trainer has them."""
-    from mosab.train.ppo import training_task
+    from mosab.task.config import training_task
 
     cfg = training_task(cfg)
     return {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("scenes", "world", "task", "obs")}

@@ -14,7 +14,7 @@ from pathlib import Path
 #: command -> (module:function run as the Hydra job, one-line help)
 COMMANDS = {
     "train": ("mosab.study:run_arm", "train the agent with PPO, then evaluate it on seen and unseen scenes (the default command)"),
-    "pretrain": ("mosab.train.pretrain:run", "make (or find in its cache) the clone that model.init=pretrain starts from; one JSON line"),
+    "pretrain": ("mosab.pretrain.stage:run", "make (or find in its cache) the clone that model.init=pretrain starts from; one JSON line"),
     "eval": ("mosab.eval.evaluate:run", "evaluate an agent (`agent=sgolam|oracle|random` or `checkpoint=<run>`) on fixed episodes"),
     "bench": ("mosab.bench:run", "measure speed; `mosab bench world` ends with one JSON line"),
     "show": ("mosab.show:run", "draw pictures: `mosab show scene` (one scene), `mosab show world` (the world tour)"),

@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_module
 from mosab.agents.actions import DiffDriveGaussian, DiffDriveTanh, Discrete
 from mosab.errors import ConfigError
 from mosab.eval import predictor
-from mosab.train import teacher_data as td
+from mosab.pretrain import data as td
 from mosab.task.core import StateInputs
 from mosab.task.state import state_dim_of
 from mosab.train.ppo import Trainer

@@ -292,7 +292,7 @@ def test_relabelled_rollouts_follow_the_checkpoint_and_record_the_behaviours_com
     from hydra import compose, initialize_config_module
 
     from mosab.eval import predictor
-    from mosab.train import teacher_data
+    from mosab.pretrain import data as teacher_data
 
     run_dir, hint = tmp_path / "train", "+ablation=target_hint"
     res = run_mosab("train", "preset=smoke", hint, "eval.after_train=false", "train.eval_every=0",

@@ -82,6 +82,7 @@ FORBIDDEN = {"sim": ("mosab.agents", "mosab.train", "mosab.study", "mosab.eval",
              "task": ("mosab.agents", "mosab.train", "mosab.study"),
              "agents": ("mosab.train", "mosab.study"),
              "eval": ("mosab.train", "mosab.study"),
+             "pretrain": ("mosab.train", "mosab.study", "mosab.eval"),
              "report": ("mosab.train", "mosab.study", "mosab.agents", "mosab.eval", "torch")}
 
 

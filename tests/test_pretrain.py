@@ -14,7 +14,7 @@ from hydra import compose, initialize_config_module
 from conftest import run_mosab
 from mosab.agents.checkpoint_io import write_init
 from mosab.errors import ConfigError
-from mosab.train import pretrain, teacher_data
+from mosab.pretrain import data as teacher_data, stage as pretrain
 from mosab.train.ppo import Trainer
 
 TINY = ("pretrain.steps=48", "pretrain.epochs=1", "pretrain.num_envs=4")  # 192 teacher env steps

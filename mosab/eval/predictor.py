@@ -25,7 +25,7 @@ policy's own rollouts (whose states differ from run to run):
      the symmetries it trained on (test-time augmentation); likewise
      **C_checkpoint_head_symmetric** for a head PPO trained with ``train.head_augment``;
    - **P_clone_head** (with ``model.init=<file>`` or ``pretrain``, a clone the cache
-     holds) the pre-trained head of :mod:`mosab.train.pretrain` as it is, and its
+     holds) the pre-trained head of :mod:`mosab.pretrain.stage` as it is, and its
      actor's commands (P_clone_actor) where it has one.
 
 Each reports top-1 and within-one-bin, overall and split by whether the target
@@ -46,7 +46,7 @@ from omegaconf import open_dict
 from mosab.agents.mirror import AUGMENTS  # none | mirror | rot90 | mirror_rot90
 from mosab.errors import ConfigError
 # the teacher's data and the supervised training are pre-training's (Dataset: the bench's datasets)
-from mosab.train.teacher_data import Dataset, Net, batches, clone_mask, collect, crop_slot, for_model, train_supervised
+from mosab.pretrain.data import Dataset, Net, batches, clone_mask, collect, crop_slot, for_model, train_supervised
 
 BUDGETS = {  # env steps per env (train, test), sample stride, epochs
     "tiny": (48, 24, 2, 1),
@@ -109,7 +109,7 @@ def settings(cfg) -> Settings:
 
 def _clone(cfg) -> str | None:
     """The file of ``model.init``: itself, or with ``pretrain`` the clone the cache holds for this config."""
-    from mosab.train import pretrain
+    from mosab.pretrain import stage as pretrain
 
     if cfg.model.init is None:
         return None
@@ -214,7 +214,7 @@ def _dims(cfg) -> tuple[int, int, int]:
 
 def _model(model_cfg, data: Dataset, dims: tuple[int, int, int]):
     """A new model of ``model_cfg``'s ``model`` for ``data``'s crops (the bench scores a head)."""
-    from mosab.train.teacher_data import new_model
+    from mosab.pretrain.data import new_model
 
     model = new_model(model_cfg, data, *dims)
     if model.head is None:
@@ -295,7 +295,7 @@ def checkpoint_variants(cfg, s: Settings, parts: list[Dataset], test: Dataset, v
 
 
 def clone_variant(cfg, path: str, train: Dataset, test: Dataset, variants: dict, bf16: bool) -> dict:
-    """P: a clone (:mod:`mosab.train.pretrain`), its head as it is and its actor's commands where it has one."""
+    """P: a clone (:mod:`mosab.pretrain.stage`), its head as it is and its actor's commands where it has one."""
     from mosab.agents.checkpoint_io import load, load_init
 
     model = _model(cfg, train, _dims(cfg))

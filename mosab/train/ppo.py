@@ -6,7 +6,7 @@ estimate advantages with GAE from the values stored during the rollout, then
 ``epochs`` passes of minibatch updates of L_ppo + lambda * L_pred, the encoder
 run once per minibatch (ClipPPOLoss is given only the heads): :meth:`Trainer.iterate`.
 ``train.total_steps`` is the whole budget: PPO runs on what the pre-training of
-``model.init`` (:mod:`mosab.train.pretrain`) leaves of it.
+``model.init`` (:mod:`mosab.pretrain.stage`) leaves of it.
 """
 from __future__ import annotations
 
@@ -33,9 +33,11 @@ from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.precision import use_bf16
 from mosab.progress import Progress
 from mosab.registry import get
+from mosab.task.config import training_task
 from mosab.task.core import StateInputs, build_task
 from mosab.task.torchrl_env import MultiObjectSearchEnv
-from mosab.train import checkpoint, pretrain
+from mosab.pretrain import stage as pretrain
+from mosab.train import checkpoint
 from mosab.train.logger import CsvLog
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
@@ -44,32 +46,6 @@ LR_SCHEDULES = ("constant", "linear")  # train.lr_schedule
 
 def run(cfg, run_dir: Path):
     return Trainer(cfg, Path(run_dir)).train()
-
-
-#: task keys that shape the model: the training episodes cannot differ from the evaluations' in these
-MODEL_TASK_KEYS = ("num_categories", "history")
-
-
-def training_task(cfg):
-    """``cfg`` with ``train.task`` merged over ``task``: the config of the training episodes
-    (``cfg`` itself keeps ``task``, the episodes every evaluation uses)."""
-    from omegaconf import DictConfig, OmegaConf, open_dict
-
-    over = cfg.train.get("task")
-    if over is not None and not isinstance(over, DictConfig):
-        raise ConfigError(f"train.task must map task keys to values, e.g. {{k_max: 6}}, got {over!r}")
-    over = {} if over is None else OmegaConf.to_container(over, resolve=True)
-    known = set(cfg.task.keys()) - set(MODEL_TASK_KEYS)
-    bad = sorted(set(over) - known)
-    if bad:
-        raise ConfigError(f"train.task cannot set {', '.join(bad)}: it overrides the training episodes' "
-                          f"{', '.join(sorted(known))}; set the model's {', '.join(MODEL_TASK_KEYS)} in task")
-    if not over:
-        return cfg
-    out = cfg.copy()
-    with open_dict(out):
-        out.task = OmegaConf.merge(cfg.task, over)
-    return out
 
 
 class Trainer:
@@ -88,7 +64,7 @@ class Trainer:
         tc = self.task.task_cfg
         self.model: SearchModel = build_model(cfg, self.task.observe(), self.task.num_bins, tc.history,
                                               tc.num_categories)
-        # model.init: a supervised start (mosab/train/pretrain.py; a resumed run's checkpoint overwrites it); its
+        # model.init: a supervised start (mosab/pretrain/stage.py; a resumed run's checkpoint overwrites it); its
         # env steps count toward train.total_steps
         self.pretrain = pretrain.initialise(self.model, cfg)
         self.pretrain_env_steps = self.pretrain["pretrain_env_steps"]

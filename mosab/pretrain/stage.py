@@ -2,7 +2,7 @@
 
 A teacher (``pretrain.teacher``, a registered agent) drives ``pretrain.num_envs`` envs of the
 training episodes for ``pretrain.steps`` steps each, its commands with Gaussian ``action_noise``;
-every ``stride``-th step is kept (:mod:`mosab.train.teacher_data`).  The run's model then learns
+every ``stride``-th step is kept (:mod:`mosab.pretrain.data`).  The run's model then learns
 on that data for ``epochs`` epochs: the encoder and the prediction head the head's own labels,
 each sample also mirrored and / or turned (``augment``), and with ``actor_weight`` the actor the
 teacher's commands of at least ``actor_min_linear`` of full speed (behaviour cloning).  Without
@@ -90,7 +90,7 @@ def find(cfg) -> str | None:
 def stage_config(cfg):
     """The resolved config the stage runs on: the training episodes (``train.task`` over ``task``)
     in ``pretrain.num_envs`` envs."""
-    from mosab.train.ppo import training_task
+    from mosab.task.config import training_task
 
     ev = OmegaConf.create(OmegaConf.to_container(training_task(cfg), resolve=True))
     with open_dict(ev):
@@ -104,7 +104,7 @@ def key(cfg) -> str:
     initialisation, the precision and :data:`LAYOUT`; not PPO's settings, the curriculum, the
     gradient stopping nor the arm."""
     from mosab.precision import use_bf16
-    from mosab.train.teacher_data import teacher_params
+    from mosab.pretrain.data import teacher_params
 
     ev = stage_config(cfg)
     model = OmegaConf.to_container(ev.model)
@@ -146,7 +146,7 @@ def make(cfg):
     """The clone of ``cfg``, trained (see the module doc): its model and the metadata its file records."""
     from mosab.agents.policy import FusionBody
     from mosab.precision import use_bf16
-    from mosab.train import teacher_data as td
+    from mosab.pretrain import data as td
 
     ev = stage_config(cfg)
     p, t0 = ev.pretrain, time.perf_counter()

@@ -1,4 +1,4 @@
-"""A teacher's data and the supervised training on it: what pre-training (:mod:`mosab.train.pretrain`)
+"""A teacher's data and the supervised training on it: what pre-training (:mod:`mosab.pretrain.stage`)
 and ``mosab bench predictor`` (:mod:`mosab.eval.predictor`) share.
 
 A teacher (a registered agent, e.g. SGoLAM) drives every env of a task; every ``stride``-th
