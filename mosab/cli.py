@@ -251,7 +251,7 @@ def resume(args: list[str]) -> int:
     if cfg.get("command") != "train":
         return _fail(f"{str(run_dir)!r} is a `{cfg.get('command')}` run; only training runs resume")
     try:
-        cfg = removed.check(cfg, f"run folder {str(run_dir)!r}")
+        cfg = removed.saved_config(cfg, f"run folder {str(run_dir)!r}")
     except MosabError as err:
         return _fail(str(err))
     if overrides:  # the recorded config is the run's: later resumes and reports see the new budget

@@ -93,8 +93,8 @@ def model_from_checkpoint(st: dict, source: str = "the checkpoint"):
 
     cfg = checkpoint_io.config(st, source)
     for part in ("coarse", "fine"):  # pre-trained ResNet weights: the checkpoint holds them already
-        node = cfg.model.encoder.get(part)
-        if node is not None and node.get("weights"):
+        node = cfg.model.encoder[part]
+        if node is not None and node.get("weights"):  # only resnet18 has the key
             node.weights = None
     px = {k: int(cfg.obs[f"{k}_px"]) for k in ("coarse", "fine")}
     obs = {f"{k}_map": np.zeros((1, 3, p, p), np.uint8) for k, p in px.items()}
@@ -139,7 +139,7 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
     o, robot = cfg.obs, cfg.world.robot
     return {
         "format": "torch_export", "mosab_version": mosab.__version__, "torch_version": torch.__version__,
-        "checkpoint": str(ck_path.resolve()), "arm": cfg.get("arm"), "dtype": "float32 (no bf16 autocast)",
+        "checkpoint": str(ck_path.resolve()), "arm": cfg.arm, "dtype": "float32 (no bf16 autocast)",
         "inputs": {"coarse_map": f"uint8 [B,3,{o.coarse_px},{o.coarse_px}]",
                    "fine_map": f"uint8 [B,3,{o.fine_px},{o.fine_px}]", "state": f"float32 [B,{state_dim_of(sl)}]"},
         "outputs": {"action": "float32 [B,2]: (v, w) in [-1,1], action_scale applied; v = a0 * max_linear_mps, "
@@ -153,7 +153,7 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
         "inflate_note": "not applied by the program: draw walls and furniture grown by inflate_m into free space",
         "obs": {"coarse_px": int(o.coarse_px), "coarse_m": float(o.coarse_m), "fine_px": int(o.fine_px),
                 "fine_m": float(o.fine_m), "trace_radius_m": float(o.trace_radius_m),
-                "palette": asdict(Palette.from_dict(o.get("palette") or {}))},
+                "palette": asdict(Palette.from_dict(o.palette))},
         "robot": {"max_linear_mps": float(robot.max_linear_mps), "max_angular_rps": float(robot.max_angular_rps),
                   "control_hz": float(robot.control_hz)},
         "num_bins": nb, "bins": "bin i centred at i * 360/num_bins degrees, 0 straight ahead, counter-clockwise",
@@ -219,8 +219,8 @@ def export(cfg) -> dict:
     if opts["format"] == "checkpoint":
         from mosab.ship import ship
 
-        return ship(src, ck_path, st, str(ck_cfg.get("arm")), opts["name"], opts["out"])
-    temperature = opts["temperature"] * float(ck_cfg.model.head.get("temperature", 1.0))  # as load_agent
+        return ship(src, ck_path, st, str(ck_cfg.arm), opts["name"], opts["out"])
+    temperature = opts["temperature"] * float(ck_cfg.model.head.temperature)  # as load_agent
     program = export_program(model, ck_cfg, temperature, opts["action_scale"])
     meta = metadata(ck_cfg, ck_path, opts, temperature, model.head is not None)
     out = Path(opts["out"]).expanduser() if opts["out"] else default_out(src, ck_path)

@@ -14,12 +14,16 @@ EVAL_DIR = "eval"
 FAILED_FILE = "failed.json"
 
 
-def block_config(block_dir: Path) -> dict:
-    """The resolved config an evaluation block was made with: ``mosab eval`` saves it
-    beside the episodes (``.hydra/config.yaml``); a study's in-process evaluation does
-    not, and then this is ``{}``."""
-    saved = Path(block_dir) / ".hydra" / "config.yaml"
-    return (yaml.safe_load(saved.read_text()) or {}) if saved.is_file() else {}
+def read_config(folder: Path) -> dict | None:
+    """The config a job saved in ``folder`` (``.hydra/config.yaml``) as today's code reads it
+    (:func:`mosab.removed.saved_config`; removed switches are kept, to be shown), or None
+    where it saved none: an evaluation block's is there when ``mosab eval`` made it, not
+    when a study's in-process evaluation did."""
+    from mosab.removed import saved_config
+
+    saved = Path(folder) / ".hydra" / "config.yaml"
+    tree = yaml.safe_load(saved.read_text()) if saved.is_file() else None
+    return saved_config(tree, f"the config of {str(folder)!r}", keep_changed=True) if tree else None
 
 
 def training_s(metrics, up_to_env_steps: int | None = None) -> float | None:

@@ -18,10 +18,9 @@ import json
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 
 from mosab import io
-from mosab.run_folder import block_config, k_span, training_s
+from mosab.run_folder import k_span, read_config, training_s
 
 
 def ship(src: Path, ck_path: Path, st: dict, arm: str, name: str | None, out: str | None) -> dict:
@@ -43,16 +42,17 @@ def ship(src: Path, ck_path: Path, st: dict, arm: str, name: str | None, out: st
 
 def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:
     """What the card says, from the checkpoint and, when it has one, its run folder."""
-    counters = st.get("counters", {})
+    from mosab.agents.checkpoint_io import config
+
+    counters = st.get("counters", {})  # a checkpoint written before its counters were kept: none
     facts: dict = {"name": name, "arm": arm, "env_steps": counters.get("env_steps"),
                    "updates": counters.get("updates"), "run": str(run_dir) if run_dir else None}
     if run_dir is None:
         return facts
-    info = _json(run_dir / "run.json") or {}
+    info = _json(run_dir / "run.json") or {}  # a folder without it (or a field): the card leaves that out
     argv = [a for a in info.get("argv", [])[1:] if not a.startswith(("hydra.run.dir=", "command="))]
-    total = OmegaConf.select(OmegaConf.create(st["config"]), "train.total_steps")
-    if total is not None:  # a run extended before a resume trains to its config's budget: say that one
-        argv = [a for a in argv if not a.startswith("train.total_steps=")] + [f"train.total_steps={total}"]
+    total = config(st).train.total_steps  # a run extended before a resume trains to its config's budget: say that one
+    argv = [a for a in argv if not a.startswith("train.total_steps=")] + [f"train.total_steps={total}"]
     facts["command"] = "mosab " + " ".join(argv) if argv else None
     facts["commit"] = (info.get("git") or {}).get("commit")
     resumes = [_json(f) or {} for f in sorted(run_dir.glob("resume-*.json"))]
@@ -101,7 +101,8 @@ def _protocol(block_dir: Path, summary: dict) -> dict:
     """An evaluation block's k range (from its per-k results) and step limit (from the
     resolved config the evaluation saved beside it, when there is one)."""
     ks = [k for k, v in (summary.get("success_by_k") or {}).items() if v is not None]  # None: no episode of that k
-    return {"k": k_span(ks), "max_steps": (block_config(block_dir).get("task") or {}).get("max_steps")}
+    config = read_config(block_dir)
+    return {"k": k_span(ks), "max_steps": config["task"]["max_steps"] if config else None}
 
 
 def _json(path: Path) -> dict | None:

@@ -189,7 +189,7 @@ def show_world(cfg, run_dir: Path) -> Path:
             fname = f"{scene.name}.png"
             io.write_png(out / fname, np.hstack(panel))
             images.append((label, scene.name, fname))
-            meta = scene.meta
+            meta = scene.meta  # what its source knows: procedural apartments have rooms and a layout
             rows.append({"group": label, "scene": scene.name, "layout": meta.get("layout", "floor plan"),
                          "size_m": f"{scene.shape[1] * cell:.1f} x {scene.shape[0] * cell:.1f}",
                          "free_m2": f"{scene.free_area_m2:.1f}", "rooms": meta.get("rooms", ""),

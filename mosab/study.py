@@ -23,7 +23,7 @@ def run_arm(cfg, run_dir: Path) -> dict:
 
     set_threads(int(cfg.train.threads))  # baseline arms too: parallel sweep jobs share the cores
     result = {"arm": str(cfg.arm)}
-    if cfg.get("agent") is None and cfg.get("shipped"):  # evaluate checkpoints/<arm>.pt instead of training
+    if cfg.get("agent") is None and cfg.shipped:  # evaluate checkpoints/<arm>.pt instead of training
         from mosab.agents.checkpoint_io import resolve
 
         result["shipped"] = str(resolve(str(cfg.arm)))  # a clear error if the arm ships no agent
@@ -66,9 +66,9 @@ def eval_config(cfg, run_dir: Path, split: str):
         if source:
             ev.scenes = scene_source(source)
         ev.scenes.split = split
-        ev.task = OmegaConf.merge(ev.task, ev.eval.get("task") or {})
-        if ev.get("agent") is None:
-            ev.checkpoint = str(ev.arm) if ev.get("shipped") else str(run_dir)
+        ev.task = OmegaConf.merge(ev.task, ev.eval.task)
+        if ev.get("agent") is None:  # no agent node: a learned arm
+            ev.checkpoint = str(ev.arm) if ev.shipped else str(run_dir)
     return ev
 
 

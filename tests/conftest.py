@@ -40,3 +40,23 @@ def crops_dataset(coarse):
     return Dataset(coarse, np.zeros((m, 3, 48, 48), np.uint8), np.ones((m, state_dim()), np.float32),
                    np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m, bool), np.zeros(m, bool),
                    np.zeros((m, 2), np.float32))
+
+
+def job_config(*overrides: str, command: str = "train"):
+    """The config a job of these overrides composes."""
+    from hydra import compose, initialize_config_module
+
+    with initialize_config_module("mosab.conf", version_base="1.3"):
+        return compose("config", overrides=[f"command={command}", *overrides])
+
+
+def config_error(*overrides: str, command: str = "train") -> str:
+    """The one-line error with which mosab/guard.py refuses that job when it starts."""
+    from mosab import guard
+    from mosab.errors import MosabError
+
+    try:
+        guard.check_types(job_config(*overrides, command=command))
+    except MosabError as err:
+        return str(err)
+    raise AssertionError(f"mosab/guard.py let {' '.join(overrides)} start")

@@ -304,12 +304,13 @@ def test_a_report_of_old_folders_without_outcomes_still_builds(tmp_path):
 
 
 def test_the_protocol_names_the_checkpoint_the_evaluations_took(tmp_path):
+    from mosab.removed import saved_config
     from mosab.report.build import _which_checkpoint
-    from mosab.report.runs import RunRecord
+    from mosab.report.runs import RunRecord, eval_config
 
-    def run(config, agent, saved=None):
-        r = RunRecord(tmp_path, "ours", 0, config, {}, None, None, eval_summaries={"unseen": {"agent": agent}},
-                      eval_configs={"unseen": saved or {}})
+    def run(config, agent, saved=None):  # run folders' configs, as a report reads them
+        r = RunRecord(tmp_path, "ours", 0, saved_config(config, "run"), {}, None, None,
+                      eval_summaries={"unseen": {"agent": agent}}, eval_configs={"unseen": eval_config(saved)})
         return _which_checkpoint(r, ["unseen"])
 
     best, last = "the best checkpoint of the periodic evaluation", "the run's last checkpoint"
@@ -317,7 +318,7 @@ def test_the_protocol_names_the_checkpoint_the_evaluations_took(tmp_path):
     assert run({}, "checkpoint:/r/checkpoints/step_0001998848.pt") == "checkpoint `step_0001998848.pt`"
     assert run({"eval": {"pick": "latest"}}, "checkpoint:/r") == last
     assert run({"eval": {}}, "checkpoint:/r") == best  # a run from before eval.pick
-    assert run({"eval": {}}, "checkpoint:/r", saved={"eval": {"pick": "latest"}}) == last  # the evaluation's own
+    assert run({"eval": {}}, "checkpoint:/r", saved=saved_config({"eval": {"pick": "latest"}}, "block")) == last
     assert run({"shipped": True}, "checkpoint:ours").startswith("the shipped agents")
 
 
@@ -335,12 +336,12 @@ def test_a_run_keeps_the_step_limit_and_pick_of_the_config_its_evaluations_saved
 
 
 def test_the_protocol_names_each_blocks_scenes_where_they_differ_from_trainings(tmp_path):
+    from mosab.removed import saved_config
     from mosab.report.build import _protocol
     from mosab.report.runs import RunRecord
 
     def scenes_line(summaries):
-        r = RunRecord(tmp_path, "ours", 0, {"scenes": {"source": "procedural"}}, {}, None, None,
-                      eval_summaries=summaries)
+        r = RunRecord(tmp_path, "ours", 0, saved_config({}, "run"), {}, None, None, eval_summaries=summaries)
         return next(line for line in _protocol({"ours": [r]}, list(summaries), "ours") if "Scenes:" in line)
 
     same = {"seen": {"source": "procedural", "split": "train"}, "unseen": {"source": "procedural", "split": "test"}}

@@ -3,3 +3,4 @@
 name: none
 weight: 0.0
 temperature: 1.0
+state_slots: []      # it reads none (a config from before the key: see mosab/removed.py)

@@ -77,11 +77,11 @@ def of(cfg) -> Path:
 
 
 def config(st: dict, source: str = "the checkpoint"):
-    """The resolved config the checkpoint's run was trained with, without the keys of removed
-    switches (:mod:`mosab.removed`; ``source`` names the checkpoint where one is not at its old default)."""
-    from mosab import removed
+    """The resolved config the checkpoint's run was trained with, as today's code reads it
+    (:func:`mosab.removed.saved_config`; ``source`` names the checkpoint in its errors)."""
+    from mosab.removed import saved_config
 
-    return removed.check(OmegaConf.create(st["config"]), source)
+    return saved_config(OmegaConf.create(st["config"]), source)
 
 
 def check_model(modules: torch.nn.Module, st: dict) -> None:
@@ -150,4 +150,4 @@ def load_init(model: SearchModel, path: str | Path) -> dict:
             raise ConfigError(f"model.init {str(path)!r}: its {name} does not match the configured model "
                               f"({', '.join(diff[:4])}); pre-train with the same preset and model settings")
         module.load_state_dict(st[name])
-    return dict(st.get("meta", {}))
+    return dict(st.get("meta", {}))  # a file without metadata: none

@@ -126,16 +126,14 @@ def load_agent(cfg, task) -> LearnedAgent:
     path = checkpoint_io.of(cfg)
     st = checkpoint_io.load(path)
     ck_cfg = checkpoint_io.config(st, f"checkpoint {str(path)!r}")
-    diff = [k for k in ARCH_KEYS if OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)
-            and not (k == "model" and cfg.get("model") is None)]
-    diff = [k for k in diff if k != "model"]  # the model comes from the checkpoint itself
+    diff = [k for k in ARCH_KEYS if k != "model"  # the model comes from the checkpoint itself
+            and OmegaConf.select(ck_cfg, k) != OmegaConf.select(cfg, k)]
     if diff:
         raise _mismatch(ck_cfg, cfg, diff)
     model = checkpoint_io.load_model(st, task)
     ev = cfg.eval
     device = next(model.encoder.parameters()).device
-    return LearnedAgent(model, deterministic=not bool(ev.get("stochastic", False)),
-                        temperature=float(ev.get("temperature", 1.0)) * float(ck_cfg.model.head.temperature),
-                        bf16=eval_bf16(ev.get("bf16", "auto"), ck_cfg.train.bf16, device), inflate_m=float(ev.get("inflate_m", 0.0)),
-                        ground_truth_direction=bool(ev.get("ground_truth_direction", False)),
-                        inputs=StateInputs.of(ck_cfg.model))
+    return LearnedAgent(model, deterministic=not bool(ev.stochastic),
+                        temperature=float(ev.temperature) * float(ck_cfg.model.head.temperature),
+                        bf16=eval_bf16(ev.bf16, ck_cfg.train.bf16, device), inflate_m=float(ev.inflate_m),
+                        ground_truth_direction=bool(ev.ground_truth_direction), inputs=StateInputs.of(ck_cfg.model))

@@ -103,7 +103,7 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     head_slots = _head_slots(m.head)
     if "target" in head_slots and "target" not in sl:
         raise ConfigError("model.head.state_slots names target, which the state has only with model.target_hint=true")
-    head_index = torch.cat([torch.arange(sl[k].start, sl[k].stop) for k in head_slots])
+    head_index = torch.tensor([i for k in head_slots for i in range(sl[k].start, sl[k].stop)], dtype=torch.long)
     head = head_cls(in_dim=map_encoder.out_dim + len(head_index), num_bins=num_bins,
                     **{k: v for k, v in m.head.items() if k not in ("name", "weight", "temperature", "state_slots")})
     direction = sl["direction"] if head is None else None
@@ -118,9 +118,8 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
 
 
 def _head_slots(head_cfg) -> tuple[str, ...]:
-    """The state slots the head reads.  A config without ``state_slots`` (a checkpoint
-    from before the knob) meant all of :data:`HEAD_SLOTS`."""
-    names = tuple(head_cfg.get("state_slots", [n for n in HEAD_SLOTS if n != "target"]))  # a later slot
+    """The state slots the head reads, in state order."""
+    names = tuple(head_cfg.state_slots)
     bad = [n for n in names if n not in HEAD_SLOTS]
     if bad:
         raise ConfigError(f"model.head.state_slots: {', '.join(map(repr, bad))} not allowed; the head may read "

@@ -44,7 +44,7 @@ def build(roots: list[Path], out_dir: Path, *, name: str, reference: str = "ours
     arms = _arms(runs)
     reference = reference if reference in arms else next(iter(arms))
     # the note given, else the one the records kept, else the study's own
-    note = note or kept_note or str((arms[reference][0].config.get("report") or {}).get("note") or "")
+    note = note or kept_note or str(arms[reference][0].config["report"]["note"])
     blocks = sorted({b for runs in arms.values() for r in runs for b in r.evals}, key=_block_order)
     grid = plots.grid_block(blocks) if blocks else ""  # the trajectory grid: these arms' first seeds, this block
     shown = [a for a in (reference, "sgolam") if a in arms] or list(arms)[:2]
@@ -185,14 +185,13 @@ def _plural(n: int, word: str) -> str:
 def _protocol(arms, blocks, reference) -> list[str]:
     """How the evaluations were made, from the first run of the reference arm."""
     r = arms[reference][0]
-    task = r.config.get("task", {})
-    ev = r.config.get("eval", {})
-    eval_task = {**task, **(ev.get("task") or {})}
-    k_range = f"{eval_task.get('k_min')}-{eval_task.get('k_max')}" if eval_task.get("fixed_k") is None \
-        else str(eval_task.get("fixed_k"))
-    splits = ev.get("splits") or {}
+    ev = r.config["eval"]
+    eval_task = {**r.config["task"], **ev["task"]}
+    fixed_k = eval_task["fixed_k"]
+    k_range = f"{eval_task['k_min']}-{eval_task['k_max']}" if fixed_k is None else str(fixed_k)
+    splits = ev["splits"]
     out = ["## Protocol", ""]
-    source = r.config.get("scenes", {}).get("source")
+    source = r.config["scenes"]["source"]
     if not blocks:
         out.append(f"- Scenes: `{source}`. No evaluation blocks in these runs (`eval.after_train=false` or "
                    "unfinished runs): training curves only.")
@@ -209,16 +208,17 @@ def _protocol(arms, blocks, reference) -> list[str]:
                    + (f" Learned agents sample their actions in {', '.join(sampled)}." if sampled else ""))
     eps = {b: len(r.evals[b]) for b in blocks if b in r.evals}
     if eps:
-        task_of = {b: _block_task(r, b, k_range, eval_task.get("max_steps")) for b in eps}
+        task_of = {b: _block_task(r, b, k_range, eval_task["max_steps"]) for b in eps}
         if len(set(task_of.values())) == 1:  # one protocol for every block
             k, steps = next(iter(task_of.values()))
             per_block, common = ", ".join(f"{b} {n}" for b, n in eps.items()), f", k = {k} objects, at most {steps} steps"
         else:
             per_block = ", ".join(f"{b} {n} (k = {task_of[b][0]}, at most {task_of[b][1]} steps)" for b, n in eps.items())
             common = ""
-        out.append(f"- Episodes per block: {per_block} (the same for every arm, seeded by `eval.seed={ev.get('seed')}`)"
+        out.append(f"- Episodes per block: {per_block} (the same for every arm, seeded by `eval.seed={ev['seed']}`)"
                    f"{common}; learned agents act on their own predictions with "
                    f"deterministic actions ({_which_checkpoint(r, blocks)}).")
+    # run.json (and a summary.json below) need not hold a key: records of a hand-made folder, or one older than it
     every = [set(run.info.get("overrides", [])) for runs in arms.values() for run in runs]
     overrides = [o for o in r.info.get("overrides", []) if all(o in e for e in every)
                  and not o.startswith(("seed=", "+ablation=", "command=", "report.", "hydra."))]
@@ -232,15 +232,15 @@ def _block_task(run, block: str, k_range: str, max_steps) -> tuple[str, object]:
     """(k range, step limit) of one evaluation block: k from its episodes, the limit from
     the config the evaluation saved beside them (else the run's)."""
     k = k_span(run.evals[block]["k"].unique()) or k_range
-    return k, ((run.eval_configs.get(block) or {}).get("task") or {}).get("max_steps", max_steps)
+    saved = run.eval_configs.get(block)  # {}: the evaluation saved none
+    return k, saved["task"]["max_steps"] if saved else max_steps
 
 
 def _which_checkpoint(run, blocks) -> str:
     """Which checkpoint the reference run's evaluations took: the file its first
     evaluation names, or else the ``eval.pick`` that evaluation (or, before
-    evaluations saved their config, the run) was made with; a config from before
-    ``eval.pick`` took the best one."""
-    if run.config.get("shipped"):
+    evaluations saved their config, the run) was made with."""
+    if run.config["shipped"]:
         return "the shipped agents, `checkpoints/<arm>.pt`"
     block = next((b for b in blocks if b in run.eval_summaries), None)
     agent = str(run.eval_summaries.get(block, {}).get("agent", "")) if block else ""
@@ -249,8 +249,8 @@ def _which_checkpoint(run, blocks) -> str:
         return "the best checkpoint of the periodic evaluation"
     if name.endswith(".pt"):
         return "the run's last checkpoint" if name == "latest.pt" else f"checkpoint `{name}`"
-    config = (run.eval_configs.get(block) if block else None) or run.config
-    pick = (config.get("eval") or {}).get("pick", "best")
+    config = (run.eval_configs.get(block) if block else None) or run.config  # {}: the evaluation saved none
+    pick = config["eval"]["pick"]
     return "the run's last checkpoint" if pick == "latest" else "the best checkpoint of the periodic evaluation"
 
 
@@ -325,7 +325,7 @@ def _metadata(arms, labels) -> list[str]:
             total = "–" if not isinstance(steps, int) else f"{steps + (pre or 0):,}"
             pre = "–" if pre is None or r.train is None else f"{pre:,}"
             out.append(f"| {labels[arm]} | {r.seed} | {rev} | {total} | {pre} | {training} | {evaluation:.1f} | "
-                       f"{r.config.get('device', 'cpu')} ({r.info.get('cpu_count', '?')} CPUs) | "
+                       f"{r.config['device']} ({r.info.get('cpu_count', '?')} CPUs) | "
                        f"{r.info.get('hostname', '?')} | {r.info.get('versions', {}).get('torch', '?')} | "
                        f"`{r.path.name}` |")
     out.append("")
@@ -338,12 +338,12 @@ def from_config(rc, roots: list, default_name: str) -> Path:
     return build([Path(str(r)) for r in roots], Path(str(rc.out)) / name, name=name, reference=str(rc.reference),
                  note=str(rc.note or ""), resamples=int(rc.resamples), paired_resamples=int(rc.paired_resamples),
                  seed=int(rc.seed), trajectories=int(rc.trajectories),
-                 records=bool(rc.get("records", False)))
+                 records=bool(rc.records))
 
 
 def run(cfg, run_dir: Path) -> dict:
     """The `mosab report` job: ``report.runs`` are the folders (the CLI's bare arguments)."""
-    roots = list(cfg.report.get("runs") or [])
+    roots = list(cfg.report.runs)
     if not roots:
         raise ConfigError("usage: mosab report <run folder, sweep folder or report with records/> [...] "
                           "[name=<report name>]")

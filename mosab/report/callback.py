@@ -16,7 +16,7 @@ from hydra.experimental.callback import Callback
 class ReportCallback(Callback):
     def on_multirun_end(self, config, **kwargs) -> None:
         sweep = Path(config.hydra.sweep.dir)
-        if config.get("command") == "train" and bool(config.report.auto):
+        if config.command == "train" and bool(config.report.auto):
             self._report(config, sweep)
         from mosab.report.runs import find_failed
 

@@ -24,7 +24,8 @@ import pandas as pd
 
 from mosab import io
 from mosab.errors import ConfigError
-from mosab.report.runs import FailedRun, RunRecord
+from mosab.removed import saved_config
+from mosab.report.runs import FailedRun, RunRecord, eval_config
 
 RUNS, EPISODES, METRICS, FIGURES = "runs.json", "episodes.csv.gz", "metrics.csv.gz", "figures.zip"
 #: the key columns of the two tables
@@ -66,19 +67,22 @@ def write(dest: Path, runs: list[RunRecord], failed: list[FailedRun], note: str)
 
 
 def read(src: Path) -> tuple[list[RunRecord], list[FailedRun], str]:
-    """The runs, failed jobs and note that :func:`write` wrote to ``src``."""
+    """The runs, failed jobs and note that :func:`write` wrote to ``src`` (each saved config
+    read as :func:`~mosab.run_folder.read_config` reads a run folder's)."""
     src = Path(src)
+    read_config = lambda c: saved_config(c, f"the records in {src}", keep_changed=True) if c else None  # noqa: E731
     try:
         meta = json.loads((src / RUNS).read_text())
         episodes = _read_table(src / EPISODES, EPISODE_KEYS)
         metrics = _read_table(src / METRICS, METRIC_KEYS)
         with zipfile.ZipFile(src / FIGURES) as z:
             runs = [RunRecord(
-                path=src / e["folder"], arm=e["arm"], seed=e["seed"], config=e["config"], info=e["info"],
+                path=src / e["folder"], arm=e["arm"], seed=e["seed"], config=read_config(e["config"]), info=e["info"],
                 train=e["train"], metrics=None if e["metrics"] is None else _frame(metrics, (e["arm"], e["seed"]),
                                                                                   e["metrics"]),
                 evals={b: _frame(episodes, (e["arm"], e["seed"], b), cols) for b, cols in e["evals"].items()},
-                eval_summaries=e["eval_summaries"], eval_configs=e["eval_configs"],
+                eval_summaries=e["eval_summaries"],
+                eval_configs={b: eval_config(read_config(c)) for b, c in e["eval_configs"].items()},
                 figures={b: {ep: z.read(_figure(e["arm"], e["seed"], b, ep)) for ep in eps}
                          for b, eps in e["figures"].items()}) for e in meta["runs"]]
         failed = [FailedRun(path=src / f["folder"], arm=f["arm"], seed=f["seed"], command=f["command"],
@@ -86,7 +90,7 @@ def read(src: Path) -> tuple[list[RunRecord], list[FailedRun], str]:
     except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
         raise ConfigError(f"report: {src} holds incomplete records ({type(err).__name__}: {err}); write them "
                           "again from the run folders with `mosab report <run folders> records=true`") from err
-    return runs, failed, str(meta.get("note") or "")
+    return runs, failed, str(meta["note"])
 
 
 def _keyed(df: pd.DataFrame, key: dict) -> pd.DataFrame:

@@ -17,10 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
-import yaml
 
 from mosab.errors import ConfigError
-from mosab.run_folder import EVAL_DIR, FAILED_FILE, block_config
+from mosab.run_folder import EVAL_DIR, FAILED_FILE, read_config
 
 #: metrics.csv column -> its panel in the learning curves
 CURVES = {"success": "success (all training episodes)", "success_pred": "success (prediction episodes)",
@@ -40,7 +39,7 @@ class RunRecord:
     path: Path
     arm: str
     seed: int
-    config: dict  # the run's composed config (.hydra/config.yaml, interpolations unresolved)
+    config: dict  # the run's composed config (run_folder.read_config: interpolations unresolved)
     info: dict  # run.json
     train: dict | None  # train_summary.json
     metrics: pd.DataFrame | None  # metrics.csv (one row per PPO update; METRIC_COLUMNS)
@@ -96,37 +95,37 @@ def find_failed(roots: list[Path]) -> list[FailedRun]:
     for root in roots:
         for file in sorted(Path(root).rglob(FAILED_FILE)):
             rec = json.loads(file.read_text())
-            cfg_file = file.parent / ".hydra" / "config.yaml"
-            config = (yaml.safe_load(cfg_file.read_text()) or {}) if cfg_file.is_file() else {}
-            out.append(FailedRun(path=file.parent, arm=str(config.get("arm", "?")), seed=int(config.get("seed", 0)),
-                                 command=config.get("command"), error=str(rec.get("error", "")),
-                                 exit_code=int(rec.get("exit_code", 1))))
+            config = read_config(file.parent) or {"arm": "?", "seed": 0, "command": None}  # none recorded
+            out.append(FailedRun(path=file.parent, arm=str(config["arm"]), seed=int(config["seed"]),
+                                 command=config["command"], error=str(rec["error"]), exit_code=int(rec["exit_code"])))
     return sorted(out, key=lambda r: (r.arm, r.seed, str(r.path)))
 
 
+def eval_config(config: dict | None) -> dict:
+    """What a report reads (:data:`EVAL_CONFIG_KEYS`) of the config an evaluation saved ({}: none)."""
+    return {node: {k: config[node][k] for k in keys} for node, keys in EVAL_CONFIG_KEYS.items()} if config else {}
+
+
 def load_run(path: Path) -> RunRecord | None:
-    cfg_file = path / ".hydra" / "config.yaml"
-    if not cfg_file.is_file():
+    config = read_config(path)
+    if config is None:
         return None
     info = json.loads((path / "run.json").read_text())
-    if info.get("command") not in ("train", None):
+    if info.get("command") not in ("train", None):  # absent: a run.json older than the key
         return None  # `mosab eval/bench/show` folders are not study arms
-    config = yaml.safe_load(cfg_file.read_text()) or {}
     evals, summaries, configs, figures = {}, {}, {}, {}
     for csv in sorted((path / EVAL_DIR).glob("*/episodes.csv")):
         block = csv.parent
         evals[block.name] = pd.read_csv(csv)
         summary = json.loads((block / "summary.json").read_text()) if (block / "summary.json").is_file() else {}
         summaries[block.name] = {k: summary[k] for k in SUMMARY_KEYS if k in summary}
-        saved = block_config(block)
-        configs[block.name] = {node: {k: v for k, v in (saved[node] or {}).items() if k in keys}
-                               for node, keys in EVAL_CONFIG_KEYS.items() if node in saved}
+        configs[block.name] = eval_config(read_config(block))
         pngs = {int(p.stem.split("-")[1]): p.read_bytes() for p in sorted((block / "figures").glob("episode-*.png"))}
         if pngs:
             figures[block.name] = pngs
     metrics = pd.read_csv(path / "metrics.csv") if (path / "metrics.csv").is_file() else None
     train = path / "train_summary.json"
-    return RunRecord(path=path, arm=str(config.get("arm", info.get("arm", "?"))), seed=int(config.get("seed", 0)),
+    return RunRecord(path=path, arm=str(config["arm"]), seed=int(config["seed"]),
                      config=config, info=info, train=json.loads(train.read_text()) if train.is_file() else None,
                      metrics=None if metrics is None else metrics[[c for c in metrics if c in METRIC_COLUMNS]],
                      evals=evals, eval_summaries=summaries, eval_configs=configs, figures=figures)
@@ -138,6 +137,6 @@ def by_arm(records: list[RunRecord]) -> dict[str, list[RunRecord]]:
     for r in records:
         seeds = out.setdefault(r.arm, {})
         old = seeds.get(r.seed)
-        if old is None or str(r.info.get("start_time", "")) >= str(old.info.get("start_time", "")):
+        if old is None or str(r.info.get("start_time", "")) >= str(old.info.get("start_time", "")):  # "": unknown
             seeds[r.seed] = r
     return {arm: [seeds[s] for s in sorted(seeds)] for arm, seeds in out.items()}

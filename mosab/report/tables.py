@@ -219,7 +219,7 @@ def driving_table(arms: dict[str, list[RunRecord]], blocks: list[str]) -> pd.Dat
                 df = r.evals.get(block)
                 if df is None or not len(df) or not {"path_length", "steps", "collisions"} <= set(df):
                     continue
-                hz = float(((r.config.get("world") or {}).get("robot") or {}).get("control_hz", 10.0))
+                hz = float(r.config["world"]["robot"]["control_hz"])
                 steps = df["steps"].clip(lower=1)
                 row = {"speed_mps": float((df["path_length"] * hz / steps).mean()),
                        "path_m": float(df["path_length"].mean()),

@@ -58,8 +58,8 @@ class StateInputs:
 
     @classmethod
     def of(cls, model_cfg) -> StateInputs:
-        """The choices of a ``model`` config (a key a config predates: its default)."""
-        return cls(bool(model_cfg.get("target_hint", False)))
+        """The choices of a ``model`` config (a mapping)."""
+        return cls(bool(model_cfg["target_hint"]))
 
     def slots(self, num_bins: int, history: int, num_categories: int) -> dict[str, slice]:
         """The state vector's layout with these inputs (:mod:`mosab.task.state`)."""

@@ -16,7 +16,7 @@ def evaluate_training_policy(trainer) -> dict:
     if not hasattr(trainer, "_eval_task"):
         from mosab.task.core import build_task
 
-        n = cfg.eval.get("num_envs")  # the evaluations' batch (null: the training's)
+        n = cfg.eval.num_envs  # the evaluations' batch (null: the training's)
         trainer._eval_task = build_task(cfg, num_envs=None if n is None else int(n), seed=int(cfg.eval.seed))
         subset = SceneSubset(trainer._eval_task.world.scenes, int(t.eval_scenes))
         trainer._eval_episodes = episode_set(subset, trainer._eval_task.task_cfg, int(t.eval_episodes_per_scene),
