@@ -233,7 +233,7 @@ def resume(args: list[str]) -> int:
     arguments (:data:`RESUME_KEYS`) are written into the recorded config first."""
     from omegaconf import OmegaConf
 
-    from mosab import io, removed, runinfo
+    from mosab import guard, io, removed, runinfo
     from mosab.errors import MosabError, Stopped
     from mosab.run_folder import FAILED_FILE
 
@@ -251,11 +251,12 @@ def resume(args: list[str]) -> int:
     if cfg.get("command") != "train":
         return _fail(f"{str(run_dir)!r} is a `{cfg.get('command')}` run; only training runs resume")
     try:
-        cfg = removed.saved_config(cfg, f"run folder {str(run_dir)!r}")
+        cfg = OmegaConf.merge(removed.saved_config(cfg, f"run folder {str(run_dir)!r}"),
+                              OmegaConf.from_dotlist(overrides))
+        guard.check_types(cfg)  # as when a job starts
     except MosabError as err:
         return _fail(str(err))
     if overrides:  # the recorded config is the run's: later resumes and reports see the new budget
-        cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist(overrides))
         io.atomic_write(cfg_file, lambda p: OmegaConf.save(cfg, p))
     info = runinfo.run_info(int(cfg.seed), {"command": "resume", "run_dir": str(run_dir), "overrides": overrides})
     io.write_json(run_dir / f"resume-{info['start_time'].replace(':', '')}.json", info)

@@ -30,9 +30,8 @@ from torch import nn
 
 from mosab.errors import ConfigError
 
-# torch_export: for a robot; checkpoint: a shipped agent of checkpoints/ (mosab/ship.py).
-# ONNX would need the onnx package, which is not a dependency.
-FORMATS = ("torch_export", "checkpoint")
+# export.format (mosab/guard.py): torch_export for a robot, checkpoint for a shipped agent of
+# checkpoints/ (mosab/ship.py). ONNX would need the onnx package, which is not a dependency.
 META_FILE = "mosab.json"  # the metadata's name among the program's extra_files
 EXPORT_DIR, PROGRAM_FILE = "export", "policy.pt2"
 EXAMPLE_BATCH = 2  # torch.export specialises a dimension traced at size 1, so trace the batch at 2
@@ -172,20 +171,10 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
 
 
 def _options(cfg) -> dict:
-    """Checked ``export`` config values (a config from before the node gets the paper's)."""
-    ex = cfg.get("export") or {}
-    fmt = str(ex.get("format", "torch_export"))
-    if fmt not in FORMATS:
-        raise ConfigError(f"export.format={fmt!r} is not supported; use export.format={' or '.join(FORMATS)}")
-    knobs = {"action_scale": float(ex.get("action_scale", 0.55)), "temperature": float(ex.get("temperature", 0.1)),
-             "inflate_m": float(ex.get("inflate_m", 0.05))}
-    if not 0 < knobs["action_scale"] <= 1:
-        raise ConfigError(f"export.action_scale must be in (0, 1], got {knobs['action_scale']}")
-    if not knobs["temperature"] > 0:
-        raise ConfigError(f"export.temperature must be > 0, got {knobs['temperature']}")
-    if knobs["inflate_m"] < 0:
-        raise ConfigError(f"export.inflate_m must be >= 0, got {knobs['inflate_m']}")
-    return {"format": fmt, "out": ex.get("out"), "name": ex.get("name"), **knobs}
+    """The ``export`` config values (checked when the job started: mosab/guard.py)."""
+    ex = cfg.export
+    return {"format": str(ex.format), "out": ex.out, "name": ex.name, "action_scale": float(ex.action_scale),
+            "temperature": float(ex.temperature), "inflate_m": float(ex.inflate_m)}
 
 
 def default_out(src: Path, ck_path: Path) -> Path:
@@ -207,8 +196,6 @@ def export(cfg) -> dict:
     from mosab.agents import checkpoint_io
 
     opts = _options(cfg)
-    if cfg.get("checkpoint") in (None, ""):
-        raise ConfigError("mosab export needs checkpoint=<run dir, checkpoint file or shipped name>")
     src = Path(str(cfg.checkpoint)).expanduser()
     ck_path = checkpoint_io.of(cfg)  # a bare name is a shipped agent
     if not ck_path.exists():

@@ -14,7 +14,6 @@ from pathlib import Path
 
 from omegaconf import OmegaConf, open_dict
 
-from mosab.errors import ConfigError
 from mosab.run_folder import EVAL_DIR
 
 
@@ -41,11 +40,8 @@ def evaluate_splits(cfg, run_dir: Path) -> dict:
     """Evaluate this arm's agent on each ``eval.splits`` block; returns block -> summary."""
     from mosab.eval.evaluate import evaluate
 
-    splits = OmegaConf.to_container(cfg.eval.splits, resolve=True) or {}
-    if isinstance(splits, dict):  # a block set to null is left out (a config cannot delete a merged key)
-        splits = {block: split for block, split in splits.items() if split is not None}
-    if not isinstance(splits, dict) or not splits:
-        raise ConfigError("eval.splits must map block names to scene splits, e.g. {seen: train, unseen: test}")
+    splits = OmegaConf.to_container(cfg.eval.splits, resolve=True)  # a mapping: mosab/guard.py
+    splits = {block: split for block, split in splits.items() if split is not None}  # null: left out
     out = {}
     for block, split in splits.items():
         ev_cfg = eval_config(cfg, run_dir, str(split))
@@ -76,9 +72,4 @@ def scene_source(name: str):
     """The scene config ``conf/scenes/<name>.yaml`` (as ``scenes=<name>`` would compose it)."""
     from importlib.resources import files
 
-    path = files("mosab.conf") / "scenes" / f"{name}.yaml"
-    if not path.is_file():
-        known = sorted(p.name[:-5] for p in (files("mosab.conf") / "scenes").iterdir() if p.name.endswith(".yaml"))
-        raise ConfigError(f"eval.splits: scene source {name!r} is not in conf/scenes/ (known: {', '.join(known)}); "
-                          f"write <source>:<split>, e.g. igibson:train")
-    return OmegaConf.load(str(path))
+    return OmegaConf.load(str(files("mosab.conf") / "scenes" / f"{name}.yaml"))

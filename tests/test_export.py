@@ -14,7 +14,7 @@ import torch
 from hydra import compose, initialize_config_module
 from omegaconf import OmegaConf
 
-from conftest import run_mosab
+from conftest import config_error, job_config, run_mosab
 from mosab import export
 from mosab.agents import checkpoint_io
 from mosab.agents.learned import LearnedAgent
@@ -266,15 +266,13 @@ def test_a_shipped_agent_exports_to_the_working_directory_not_beside_itself(tmp_
 
 
 def test_a_run_folders_checkpoint_is_its_best_or_its_latest_as_eval_pick_says(tmp_path):
-    from mosab.errors import ConfigError
-
     (tmp_path / "checkpoints").mkdir()
     for name in ("best", "latest"):
         (tmp_path / "checkpoints" / f"{name}.pt").touch()
     assert checkpoint_io.resolve(tmp_path).name == "best.pt"
-    assert checkpoint_io.of(OmegaConf.create({"checkpoint": str(tmp_path), "eval": {"pick": "best"}})).name == "best.pt"
-    assert checkpoint_io.of(OmegaConf.create({"checkpoint": str(tmp_path)})).name == "latest.pt"  # the default
+    assert checkpoint_io.of(job_config(f"checkpoint={tmp_path}", "eval.pick=best")).name == "best.pt"
+    assert checkpoint_io.of(job_config(f"checkpoint={tmp_path}")).name == "latest.pt"  # the default
     (tmp_path / "checkpoints" / "best.pt").unlink()  # no periodic evaluation: the latest
     assert checkpoint_io.resolve(tmp_path).name == "latest.pt"
-    with pytest.raises(ConfigError, match="eval.pick='final' is not a checkpoint of a run folder; use one of best, latest"):
-        checkpoint_io.resolve(tmp_path, "final")
+    assert config_error("eval.pick=final") == \
+        "eval.pick='final' is not a checkpoint of a run folder; use one of best, latest"

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import json
 
-import pytest
 from hydra import compose, initialize_config_module
 
-from conftest import needs_igibson, run_mosab
-from mosab.errors import ConfigError
+from conftest import config_error, needs_igibson, run_mosab
+from mosab import guard
 from mosab.study import eval_config
 
 
@@ -27,8 +26,9 @@ def test_a_block_names_a_split_or_a_source_and_its_split(tmp_path):
     assert cfg.task.k_max == 3 and cfg.train.total_steps == 1998848  # training keeps the CPU preset's task
     plain = eval_config(config(), tmp_path, "test")
     assert (plain.scenes.source, plain.scenes.split) == ("procedural", "test")
-    with pytest.raises(ConfigError, match="scene source 'nowhere' is not in conf/scenes/"):
-        eval_config(cfg, tmp_path, "nowhere:train")
+    assert "scene source 'nowhere' is not in conf/scenes/" in config_error("eval.splits.seen=nowhere:train")
+    assert config_error("eval.splits={seen: null, unseen: null}").startswith("eval.splits must map block names")
+    guard.check_types(config("eval.splits={seen: null, unseen: null}", "eval.after_train=false"))  # none evaluated
 
 
 @needs_igibson

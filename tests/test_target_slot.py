@@ -15,7 +15,7 @@ from mosab.task import state as state_mod
 from mosab.task.core import StateInputs
 from mosab.task.episodes import Episode
 
-from conftest import crops_dataset
+from conftest import config_error, crops_dataset
 from test_task import drive, room, task_in
 
 SIZE, EXTENT = 64, 14.784
@@ -136,5 +136,5 @@ def test_the_head_reads_the_target_slot_only_where_the_state_has_it(tmp_path):
     tr = trainer(tmp_path / "run", "+ablation=target_hint")
     sl = state_mod.slots(target=True)
     assert set(range(sl["target"].start, sl["target"].stop)) <= set(tr.model.head_index.tolist())
-    with pytest.raises(ConfigError, match="target, which the state has only with model.target_hint=true"):
-        trainer(tmp_path / "bad", "+ablation=target_hint", "model.target_hint=false")
+    assert config_error("+ablation=target_hint", "model.target_hint=false") == \
+        "model.head.state_slots names target, which the state has only with model.target_hint=true"

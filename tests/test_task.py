@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import config_error
 from mosab.errors import ConfigError, SceneError
 from mosab.sim import geodesic
 from mosab.sim.scene import Scene, SemanticClass, traversable_from_classes
@@ -100,8 +101,10 @@ def test_a_scene_too_small_for_the_targets_is_a_clear_error():
 
 
 def test_config_errors():
-    with pytest.raises(ConfigError, match="k_max=7 exceeds the 6"):
-        TaskConfig(k_max=7)
+    assert "task config: k_max=7 exceeds the 6" in config_error("task.k_max=7")
+    assert "task config: k_max=7 exceeds the 6" in config_error("+eval.task={k_max: 7}")  # an evaluation's episodes
+    assert config_error("task.k_min=3", "task.k_max=2") == "task config: need 1 <= k_min <= k_max"
+    assert "found_metric must be 'euclidean' or 'geodesic'" in config_error("task.found_metric=manhattan")
     with pytest.raises(ConfigError, match="unknown key"):
         TaskConfig.from_dict({"kmax": 3})
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from conftest import SHARED_SCENES
+from conftest import SHARED_SCENES, config_error
 from mosab.errors import ConfigError
 from mosab.sim.scene import Scene, SemanticClass, traversable_from_classes
 from mosab.sim.sources import IGibsonSource, ProceduralSource
@@ -149,8 +149,9 @@ def test_world_config_errors_name_the_key():
         WorldConfig.from_dict({"robot": {"max_speed": 1.0}})
     with pytest.raises(ConfigError, match="world.num_envs must be int"):
         WorldConfig.from_dict({"num_envs": "many"})
-    with pytest.raises(ConfigError, match="velocities must be > 0"):
-        WorldConfig.from_dict({"robot": {"max_linear_mps": -0.5}})
+    assert config_error("world.robot.max_linear_mps=-0.5").startswith("world config: robot velocities must be > 0")
+    assert config_error("world.geodesic.connectivity=4") == "world config: geodesic.connectivity must be 8 or 16"
+    assert config_error("obs.fine_px=4") == "obs: crop sizes must be >= 8 px and extents > 0 m"
     assert WorldConfig.from_dict({"num_envs": 3.0}).num_envs == 3
 
 

@@ -45,15 +45,10 @@ def shipped_dir() -> Path:
     return Path(os.environ.get("MOSAB_CHECKPOINTS") or Path(__file__).resolve().parents[2] / SHIPPED_DIR)
 
 
-#: which checkpoint of a run folder is taken (``eval.pick``)
-PICKS = ("best", "latest")
-
-
 def resolve(path: str | Path, prefer: str = "best") -> Path:
-    """A checkpoint file from a run folder (``checkpoints/<prefer>.pt``, else latest), a
-    file, or the name of a shipped agent (``checkpoints/<name>.pt`` of the repository)."""
-    if prefer not in PICKS:
-        raise ConfigError(f"eval.pick={prefer!r} is not a checkpoint of a run folder; use one of {', '.join(PICKS)}")
+    """A checkpoint file from a run folder (``checkpoints/<prefer>.pt``, else latest; ``prefer``
+    is ``eval.pick``: best or latest), a file, or the name of a shipped agent
+    (``checkpoints/<name>.pt`` of the repository)."""
     path = Path(path).expanduser()
     if path.is_dir():
         for name in ((prefer, "latest") if prefer != "latest" else ("latest",)):
@@ -73,7 +68,7 @@ def resolve(path: str | Path, prefer: str = "best") -> Path:
 
 def of(cfg) -> Path:
     """The checkpoint file ``cfg.checkpoint`` names, a run folder's taken as ``eval.pick`` says."""
-    return resolve(cfg.checkpoint, prefer=str(OmegaConf.select(cfg, "eval.pick", default="latest")))
+    return resolve(cfg.checkpoint, prefer=str(cfg.eval.pick))
 
 
 def config(st: dict, source: str = "the checkpoint"):

@@ -186,12 +186,10 @@ def resnet18(size_px: int, out_dim: int, weights: str | None = None, imagenet_no
 
 
 class MapEncoder(nn.Module):
-    """Coarse (-> 256) and fine (-> 128) encoders; either may be dropped."""
+    """Coarse (-> 256) and fine (-> 128) encoders; either may be dropped (not both: mosab/guard.py)."""
 
     def __init__(self, coarse: nn.Module | None, fine: nn.Module | None):
         super().__init__()
-        if coarse is None and fine is None:
-            raise ConfigError("model: at least one of the coarse and fine encoders is needed")
         self.coarse, self.fine = coarse, fine
         self.out_dim = (coarse.out_dim if coarse else 0) + (fine.out_dim if fine else 0)
 

@@ -24,6 +24,7 @@ import math
 
 import torch
 
+from mosab.guard import AUGMENTS  # noqa: F401  (the symmetries train.head_augment and bench.predictor.augment name)
 from mosab.task.state import slots, state_dim
 
 
@@ -102,9 +103,6 @@ def transform(coarse, fine, state, label, command, dims: tuple[int, int, int], f
                 label[at] = rotate_label(label[at], dims[0], q)
     return coarse, fine, state, label, command
 
-
-#: the symmetries an augmentation draws from (bench.predictor.augment, train.head_augment)
-AUGMENTS = ("none", "mirror", "rot90", "mirror_rot90")
 
 
 def group(mode: str) -> list[tuple[bool, int]]:

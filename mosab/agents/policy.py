@@ -36,11 +36,9 @@ class FusionBody(nn.Module):
             self.state_branch = nn.Sequential(nn.Linear(state_dim, hidden), nn.Tanh(), nn.Linear(hidden, hidden),
                                               nn.Tanh())
             self.out = nn.Sequential(nn.Linear(hidden + map_proj, hidden), nn.Tanh())
-        elif fusion == "early":
+        else:  # early (mosab/guard.py checks the choice)
             self.out = nn.Sequential(nn.Linear(map_dim + state_dim, hidden), nn.Tanh(), nn.Linear(hidden, hidden),
                                      nn.Tanh())
-        else:
-            raise ConfigError(f"model.fusion must be 'late' or 'early', got {fusion!r}")
 
     @torch.no_grad()
     def silence_state(self, columns: torch.Tensor) -> None:
@@ -100,10 +98,8 @@ def build_model(cfg, obs: dict, num_bins: int, history: int, num_categories: int
     sl = StateInputs.of(m).slots(num_bins, history, num_categories)
     state_dim = state_dim_of(sl)
     head_cls = get("head", m.head.name)
-    head_slots = _head_slots(m.head)
-    if "target" in head_slots and "target" not in sl:
-        raise ConfigError("model.head.state_slots names target, which the state has only with model.target_hint=true")
-    head_index = torch.tensor([i for k in head_slots for i in range(sl[k].start, sl[k].stop)], dtype=torch.long)
+    head_index = torch.tensor([i for k in _head_slots(m.head) for i in range(sl[k].start, sl[k].stop)],
+                              dtype=torch.long)
     head = head_cls(in_dim=map_encoder.out_dim + len(head_index), num_bins=num_bins,
                     **{k: v for k, v in m.head.items() if k not in ("name", "weight", "temperature", "state_slots")})
     direction = sl["direction"] if head is None else None

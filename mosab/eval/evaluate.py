@@ -31,12 +31,11 @@ import numpy as np
 import pandas as pd
 
 from mosab import io
-from mosab.errors import ConfigError
 from mosab.eval import figures as fig
 from mosab.eval.metrics import OUTCOMES, classify_outcomes, episode_metrics, format_scenes, format_table, summarize
 from mosab.task.episodes import Episode
 
-#: defaults of ``eval.stuck_window_s`` / ``eval.stuck_m`` (conf/eval/default.yaml), also for older run configs
+#: :func:`run_episodes`' ``stuck_window_s`` / ``stuck_m`` where a caller gives none (a job: ``eval.*``)
 STUCK_WINDOW_S, STUCK_M = 10.0, 0.3
 
 
@@ -220,28 +219,6 @@ def run_episodes(agent, task, episodes: Sequence[Episode], *, action_scale: floa
     return pd.DataFrame(run.rows).sort_values("episode", kind="stable").reset_index(drop=True)
 
 
-def _eval_options(ev, num_categories: int) -> dict:
-    """Checked ``eval`` config values."""
-    opts = {"episodes_per_scene": int(ev.episodes_per_scene), "k": None if ev.k is None else int(ev.k),
-            "seed": int(ev.seed), "action_scale": float(ev.action_scale), "figures": int(ev.figures),
-            "video": bool(ev.video), "num_envs": None if ev.num_envs is None else int(ev.num_envs)}
-    if opts["episodes_per_scene"] < 1:
-        raise ConfigError(f"eval.episodes_per_scene must be >= 1, got {opts['episodes_per_scene']}")
-    if not 0 < opts["action_scale"] <= 1:
-        raise ConfigError(f"eval.action_scale must be in (0, 1], got {opts['action_scale']}")
-    if opts["k"] is not None and not 1 <= opts["k"] <= num_categories:
-        raise ConfigError(f"eval.k must be in 1..{num_categories} (null: spread over task.k_min..k_max), "
-                          f"got {opts['k']}")
-    if opts["figures"] < 0 or (opts["num_envs"] is not None and opts["num_envs"] < 1):
-        raise ConfigError("eval.figures must be >= 0 and eval.num_envs >= 1")
-    for key, default in (("stuck_window_s", STUCK_WINDOW_S), ("stuck_m", STUCK_M)):
-        value = ev.get(key, default)  # a run configured before these keys existed gets the defaults
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-            raise ConfigError(f"eval.{key} must be a number > 0, got {value!r}")
-        opts[key] = float(value)
-    return opts
-
-
 def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
     """Evaluate the agent of ``cfg`` (``agent=`` or ``checkpoint=``) on its fixed
     episode set; writes ``out_dir/episodes.csv`` and ``summary.json`` and returns the summary."""
@@ -252,33 +229,35 @@ def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
     from mosab.runinfo import set_threads
 
     check_choice(cfg)
-    if cfg.get("agent") is None and cfg.get("checkpoint") not in (None, ""):
+    if cfg.get("agent") is None and cfg.checkpoint not in (None, ""):
         from mosab.agents.learned import with_checkpoint_settings
 
         cfg = with_checkpoint_settings(cfg)  # its own crops, model and label: no preset needed
-    opts = _eval_options(cfg.eval, int(cfg.task.num_categories))
+    ev = cfg.eval  # its values were checked when the job started (mosab/guard.py)
     set_threads(int(cfg.train.threads))  # as training: parallel evaluations must not oversubscribe the cores
-    task = build_task(cfg, num_envs=opts["num_envs"])
+    task = build_task(cfg, num_envs=None if ev.num_envs is None else int(ev.num_envs))
     agent = make_agent(cfg, task)
-    name = cfg.agent.name if cfg.get("agent") is not None else f"checkpoint:{cfg.checkpoint}"
-    split = str(cfg.scenes.get("split", ""))
+    learned = cfg.get("agent") is None  # no agent node: the checkpoint's
+    name = f"checkpoint:{cfg.checkpoint}" if learned else cfg.agent.name
+    split = str(cfg.scenes.split)
     scenes = task.world.scenes
-    if cfg.eval.get("num_scenes") is not None:
-        scenes = SceneSubset(scenes, int(cfg.eval.num_scenes))
-    episodes = episode_set(scenes, task.task_cfg, opts["episodes_per_scene"], opts["seed"], opts["k"])
-    chosen = np.unique(np.linspace(0, len(episodes) - 1, opts["figures"]).round().astype(int)) if opts["figures"] else []
+    if ev.num_scenes is not None:
+        scenes = SceneSubset(scenes, int(ev.num_scenes))
+    episodes = episode_set(scenes, task.task_cfg, int(ev.episodes_per_scene), int(ev.seed),
+                           None if ev.k is None else int(ev.k))
+    figures = int(ev.figures)
+    chosen = np.unique(np.linspace(0, len(episodes) - 1, figures).round().astype(int)) if figures else []
     t0 = time.perf_counter()
-    df = run_episodes(agent, task, episodes, action_scale=opts["action_scale"], figure_episodes=chosen,
-                      out_dir=out_dir, video=opts["video"], split=split, label=label,
-                      progress=str(cfg.train.get("progress", "auto")), stuck_window_s=opts["stuck_window_s"],
-                      stuck_m=opts["stuck_m"])
+    df = run_episodes(agent, task, episodes, action_scale=float(ev.action_scale), figure_episodes=chosen,
+                      out_dir=out_dir, video=bool(ev.video), split=split, label=label,
+                      progress=str(cfg.train.progress), stuck_window_s=float(ev.stuck_window_s),
+                      stuck_m=float(ev.stuck_m))
     wall = time.perf_counter() - t0
     summary = {"agent": name, "source": str(cfg.scenes.source), "split": split, **summarize(df),
                "wall_s": round(wall, 2), "episodes_per_s": round(len(df) / wall, 3),
                "env_steps_per_s": round(float(df["steps"].sum()) / wall, 1), "num_envs": task.num_envs,
-               "stochastic": bool(cfg.eval.get("stochastic", False)) and cfg.get("checkpoint") is not None,
-               "ground_truth_direction": bool(cfg.eval.get("ground_truth_direction", False))
-               and cfg.get("checkpoint") is not None}
+               "stochastic": bool(ev.stochastic) and learned,
+               "ground_truth_direction": bool(ev.ground_truth_direction) and learned}
     io.atomic_write(Path(out_dir) / "episodes.csv", lambda p: df.to_csv(p, index=False))
     io.write_json(Path(out_dir) / "summary.json", summary)
     if not quiet:

@@ -63,33 +63,10 @@ class WorldConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     geodesic: GeodesicConfig = field(default_factory=GeodesicConfig)
 
-    def __post_init__(self) -> None:
-        checks = [
-            (self.num_envs >= 1, "num_envs must be >= 1"),
-            (self.cell_m > 0, "cell_m must be > 0"),
-            (self.max_goals >= 1, "max_goals must be >= 1"),
-            (self.robot.radius_m >= 0, "robot.radius_m must be >= 0"),
-            (self.robot.max_linear_mps > 0 and self.robot.max_angular_rps > 0,
-             f"robot velocities must be > 0, got robot.max_linear_mps={self.robot.max_linear_mps}, "
-             f"max_angular_rps={self.robot.max_angular_rps}"),
-            (self.robot.control_hz > 0 and self.robot.substeps >= 1, "control_hz > 0 and substeps >= 1"),
-            (self.camera.num_rays >= 2, "camera.num_rays must be >= 2"),
-            (0 < self.camera.fov_deg < 360, "camera.fov_deg must be in (0, 360)"),
-            (0 <= self.camera.min_range_m < self.camera.max_range_m, "0 <= camera.min_range_m < max_range_m"),
-            (self.geodesic.connectivity in (8, 16), "geodesic.connectivity must be 8 or 16"),
-            (self.geodesic.num_bins >= 2, "geodesic.num_bins must be >= 2"),
-            (self.geodesic.label in ("sight", "grid"),
-             f"geodesic.label must be 'sight' or 'grid', got {self.geodesic.label!r}"),
-            (self.geodesic.sight_horizon_m > 0, "geodesic.sight_horizon_m must be > 0"),
-        ]
-        for ok, msg in checks:
-            if not ok:
-                raise ConfigError(f"world config: {msg}")
-
     @classmethod
     def from_dict(cls, d) -> "WorldConfig":
         """Build from a mapping (the ``world`` config node); unknown keys and values
-        of the wrong type are errors that name the key."""
+        of the wrong type are errors that name the key (the ranges: mosab/guard.py)."""
         subs = {"robot": RobotConfig, "camera": CameraConfig, "geodesic": GeodesicConfig}
         d = _typed(cls, dict(d), "world")
         for key, sub in subs.items():

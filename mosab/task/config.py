@@ -1,4 +1,5 @@
-"""Task settings: episodes, the found rule, rewards and episode ends (paper defaults)."""
+"""Task settings: episodes, the found rule, rewards and episode ends (paper defaults); their
+values are checked when a job starts (mosab/guard.py)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
@@ -26,27 +27,6 @@ class TaskConfig:
     history: int = 16  # steps of prediction / pose / collision history in the state vector
     direction_label: str = "waypoint"  # ground truth shown as the direction input (one-hot): waypoint bin, or "goal" bearing bin
     placement_tries: int = 50
-
-    def __post_init__(self) -> None:
-        fixed = self.fixed_k
-        checks = [
-            (self.num_categories >= 1, "num_categories must be >= 1"),
-            (1 <= self.k_min <= self.k_max, "need 1 <= k_min <= k_max"),
-            (self.k_max <= self.num_categories,
-             f"k_max={self.k_max} exceeds the {self.num_categories} target categories; "
-             f"set task.k_max <= {self.num_categories}"),
-            (fixed is None or 1 <= fixed <= self.num_categories,
-             f"fixed_k must be in 1..{self.num_categories}, got {fixed}"),
-            (self.min_start_dist_m >= 0 and self.min_target_sep_m >= 0, "placement distances must be >= 0"),
-            (self.found_dist_m > 0, "found_dist_m must be > 0"),
-            (self.found_metric in ("euclidean", "geodesic"), "found_metric must be 'euclidean' or 'geodesic'"),
-            (self.max_collisions >= 0 and self.max_steps >= 1, "max_collisions >= 0 and max_steps >= 1"),
-            (self.history >= 1, "history must be >= 1"),
-            (self.direction_label in ("waypoint", "goal"), "direction_label must be 'waypoint' or 'goal'"),
-        ]
-        for ok, msg in checks:
-            if not ok:
-                raise ConfigError(f"task config: {msg}")
 
     def k_range(self) -> tuple[int, int]:
         return (self.fixed_k, self.fixed_k) if self.fixed_k else (self.k_min, self.k_max)

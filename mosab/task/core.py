@@ -42,10 +42,6 @@ class ObsConfig:
     trace_radius_m: float = 0.065
     palette: dict = field(default_factory=dict)
 
-    def __post_init__(self) -> None:
-        if min(self.coarse_px, self.fine_px) < 8 or min(self.coarse_m, self.fine_m) <= 0:
-            raise ConfigError("obs: crop sizes must be >= 8 px and extents > 0 m")
-
 
 @dataclass(frozen=True)
 class StateInputs:

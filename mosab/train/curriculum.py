@@ -1,5 +1,6 @@
 """Curricula, registered as ``curriculum``: per episode, does the policy see the
-ground-truth direction or its own prediction?
+ground-truth direction or its own prediction?  Their parameters are checked when
+a job starts (mosab/guard.py).
 
 A curriculum draws the episode kind at reset (``draw``) and learns from finished
 episodes (``update``); its state is part of a checkpoint.
@@ -10,7 +11,6 @@ from collections import deque
 
 import numpy as np
 
-from mosab.errors import ConfigError
 from mosab.registry import register
 
 
@@ -44,10 +44,6 @@ class PaperCurriculum(Curriculum):
     def __init__(self, start: float = 0.16, step: float = 0.02, every: int = 4, threshold: float = 0.5,
                  window: int = 32, cap: float = 0.72, gate: str = "all", seed: int = 0, **_):
         super().__init__(seed)
-        if gate not in ("all", "gt"):
-            raise ConfigError(f"curriculum.gate must be 'all' (the paper) or 'gt', got {gate!r}")
-        if not 0 <= start <= cap <= 1:
-            raise ConfigError(f"curriculum: need 0 <= start <= cap <= 1, got {start}, {cap}")
         self.p, self.step, self.every, self.threshold, self.cap, self.gate = start, step, every, threshold, cap, gate
         self.window = deque(maxlen=window)
         self.since = 0  # episodes since the last raise
@@ -81,8 +77,6 @@ class ConstantCurriculum(Curriculum):
 
     def __init__(self, p: float = 0.5, seed: int = 0, **_):
         super().__init__(seed)
-        if not 0 <= p <= 1:
-            raise ConfigError(f"curriculum.p must be in [0, 1], got {p}")
         self.p = p
 
     def probability(self) -> float:
