@@ -30,9 +30,8 @@ from torch import nn
 
 from mosab.errors import ConfigError
 
-# torch_export: for a robot; checkpoint: a shipped agent of checkpoints/ (mosab/ship.py).
-# ONNX would need the onnx package, which is not a dependency.
-FORMATS = ("torch_export", "checkpoint")
+# export.format (mosab/guard.py): torch_export for a robot, checkpoint for a shipped agent of
+# checkpoints/ (mosab/ship.py). ONNX would need the onnx package, which is not a dependency.
 META_FILE = "mosab.json"  # the metadata's name among the program's extra_files
 EXPORT_DIR, PROGRAM_FILE = "export", "policy.pt2"
 EXAMPLE_BATCH = 2  # torch.export specialises a dimension traced at size 1, so trace the batch at 2
@@ -93,8 +92,8 @@ def model_from_checkpoint(st: dict, source: str = "the checkpoint"):
 
     cfg = checkpoint_io.config(st, source)
     for part in ("coarse", "fine"):  # pre-trained ResNet weights: the checkpoint holds them already
-        node = cfg.model.encoder.get(part)
-        if node is not None and node.get("weights"):
+        node = cfg.model.encoder[part]
+        if node is not None and node.get("weights"):  # only resnet18 has the key
             node.weights = None
     px = {k: int(cfg.obs[f"{k}_px"]) for k in ("coarse", "fine")}
     obs = {f"{k}_map": np.zeros((1, 3, p, p), np.uint8) for k, p in px.items()}
@@ -139,7 +138,7 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
     o, robot = cfg.obs, cfg.world.robot
     return {
         "format": "torch_export", "mosab_version": mosab.__version__, "torch_version": torch.__version__,
-        "checkpoint": str(ck_path.resolve()), "arm": cfg.get("arm"), "dtype": "float32 (no bf16 autocast)",
+        "checkpoint": str(ck_path.resolve()), "arm": cfg.arm, "dtype": "float32 (no bf16 autocast)",
         "inputs": {"coarse_map": f"uint8 [B,3,{o.coarse_px},{o.coarse_px}]",
                    "fine_map": f"uint8 [B,3,{o.fine_px},{o.fine_px}]", "state": f"float32 [B,{state_dim_of(sl)}]"},
         "outputs": {"action": "float32 [B,2]: (v, w) in [-1,1], action_scale applied; v = a0 * max_linear_mps, "
@@ -153,7 +152,7 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
         "inflate_note": "not applied by the program: draw walls and furniture grown by inflate_m into free space",
         "obs": {"coarse_px": int(o.coarse_px), "coarse_m": float(o.coarse_m), "fine_px": int(o.fine_px),
                 "fine_m": float(o.fine_m), "trace_radius_m": float(o.trace_radius_m),
-                "palette": asdict(Palette.from_dict(o.get("palette") or {}))},
+                "palette": asdict(Palette.from_dict(o.palette))},
         "robot": {"max_linear_mps": float(robot.max_linear_mps), "max_angular_rps": float(robot.max_angular_rps),
                   "control_hz": float(robot.control_hz)},
         "num_bins": nb, "bins": "bin i centred at i * 360/num_bins degrees, 0 straight ahead, counter-clockwise",
@@ -172,20 +171,10 @@ def metadata(cfg, ck_path: Path, knobs: dict, temperature_applied: float, has_he
 
 
 def _options(cfg) -> dict:
-    """Checked ``export`` config values (a config from before the node gets the paper's)."""
-    ex = cfg.get("export") or {}
-    fmt = str(ex.get("format", "torch_export"))
-    if fmt not in FORMATS:
-        raise ConfigError(f"export.format={fmt!r} is not supported; use export.format={' or '.join(FORMATS)}")
-    knobs = {"action_scale": float(ex.get("action_scale", 0.55)), "temperature": float(ex.get("temperature", 0.1)),
-             "inflate_m": float(ex.get("inflate_m", 0.05))}
-    if not 0 < knobs["action_scale"] <= 1:
-        raise ConfigError(f"export.action_scale must be in (0, 1], got {knobs['action_scale']}")
-    if not knobs["temperature"] > 0:
-        raise ConfigError(f"export.temperature must be > 0, got {knobs['temperature']}")
-    if knobs["inflate_m"] < 0:
-        raise ConfigError(f"export.inflate_m must be >= 0, got {knobs['inflate_m']}")
-    return {"format": fmt, "out": ex.get("out"), "name": ex.get("name"), **knobs}
+    """The ``export`` config values (checked when the job started: mosab/guard.py)."""
+    ex = cfg.export
+    return {"format": str(ex.format), "out": ex.out, "name": ex.name, "action_scale": float(ex.action_scale),
+            "temperature": float(ex.temperature), "inflate_m": float(ex.inflate_m)}
 
 
 def default_out(src: Path, ck_path: Path) -> Path:
@@ -207,8 +196,6 @@ def export(cfg) -> dict:
     from mosab.agents import checkpoint_io
 
     opts = _options(cfg)
-    if cfg.get("checkpoint") in (None, ""):
-        raise ConfigError("mosab export needs checkpoint=<run dir, checkpoint file or shipped name>")
     src = Path(str(cfg.checkpoint)).expanduser()
     ck_path = checkpoint_io.of(cfg)  # a bare name is a shipped agent
     if not ck_path.exists():
@@ -219,8 +206,8 @@ def export(cfg) -> dict:
     if opts["format"] == "checkpoint":
         from mosab.ship import ship
 
-        return ship(src, ck_path, st, str(ck_cfg.get("arm")), opts["name"], opts["out"])
-    temperature = opts["temperature"] * float(ck_cfg.model.head.get("temperature", 1.0))  # as load_agent
+        return ship(src, ck_path, st, str(ck_cfg.arm), opts["name"], opts["out"])
+    temperature = opts["temperature"] * float(ck_cfg.model.head.temperature)  # as load_agent
     program = export_program(model, ck_cfg, temperature, opts["action_scale"])
     meta = metadata(ck_cfg, ck_path, opts, temperature, model.head is not None)
     out = Path(opts["out"]).expanduser() if opts["out"] else default_out(src, ck_path)

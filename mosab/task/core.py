@@ -42,10 +42,6 @@ class ObsConfig:
     trace_radius_m: float = 0.065
     palette: dict = field(default_factory=dict)
 
-    def __post_init__(self) -> None:
-        if min(self.coarse_px, self.fine_px) < 8 or min(self.coarse_m, self.fine_m) <= 0:
-            raise ConfigError("obs: crop sizes must be >= 8 px and extents > 0 m")
-
 
 @dataclass(frozen=True)
 class StateInputs:
@@ -58,8 +54,8 @@ class StateInputs:
 
     @classmethod
     def of(cls, model_cfg) -> StateInputs:
-        """The choices of a ``model`` config (a key a config predates: its default)."""
-        return cls(bool(model_cfg.get("target_hint", False)))
+        """The choices of a ``model`` config (a mapping)."""
+        return cls(bool(model_cfg["target_hint"]))
 
     def slots(self, num_bins: int, history: int, num_categories: int) -> dict[str, slice]:
         """The state vector's layout with these inputs (:mod:`mosab.task.state`)."""
