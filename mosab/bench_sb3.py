@@ -44,7 +44,6 @@ from mosab.bench_updates import time_train_updates, train_update
 from mosab.errors import ConfigError
 from mosab.precision import use_bf16
 
-VEC_KINDS = ("auto", "dummy", "subproc")
 
 
 def bench_sb3(cfg) -> dict:
@@ -54,9 +53,7 @@ def bench_sb3(cfg) -> dict:
     from mosab.runinfo import set_threads
     from mosab.train.ppo import Trainer
 
-    kind = str(cfg.bench.sb3_vec)
-    if kind not in VEC_KINDS:
-        raise ConfigError(f"bench.sb3_vec must be one of {', '.join(VEC_KINDS)}, got {kind!r}")
+    kind = str(cfg.bench.sb3_vec)  # checked when the job starts (mosab/guard.py)
     t = cfg.train
     updates, pairs, threads = int(cfg.bench.updates), int(cfg.bench.repeats), int(t.threads)
     with tempfile.TemporaryDirectory() as tmp:
@@ -207,7 +204,7 @@ def _sb3_ppo(cfg, venv):
         features_extractor_class=_extractor_class(),
         features_extractor_kwargs={"cfg": OmegaConf.to_container(cfg, resolve=True)},
         net_arch=dict(pi=[h, h], vf=[h, h]), activation_fn=nn.Tanh,
-        log_std_init=float(m.action.get("log_std_init", 0.0)),  # mosab's diffdrive_gaussian: state-independent std
+        log_std_init=float(m.action.get("log_std_init", 0.0)),  # mosab's diffdrive_gaussian: state-independent std (none for discrete)
         optimizer_kwargs=dict(eps=float(t.adam_eps), fused=bool(t.fused_adam)))  # mosab's Adam settings
     return PPO("MultiInputPolicy", venv, learning_rate=float(t.lr), n_steps=int(t.rollout_steps),
                batch_size=int(t.minibatch), n_epochs=int(t.epochs), gamma=float(t.gamma),

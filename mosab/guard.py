@@ -42,6 +42,9 @@ RANGES = {"train.total_steps": ">= 1", "train.rollout_steps": ">= 1", "train.min
           "bench.predictor.actor_weight": ">= 0 (0: no behaviour cloning)",
           "bench.predictor.actor_min_linear": "in [0, 1) (a fraction of full speed)",
           "bench.predictor.relabel_steps": ">= 1 (env steps per env)",
+          "pretrain.num_envs": ">= 1", "pretrain.steps": ">= 1", "pretrain.stride": ">= 1", "pretrain.epochs": ">= 1",
+          "pretrain.lr": "> 0", "pretrain.actor_weight": ">= 0 (0: no behaviour cloning)",
+          "pretrain.actor_min_linear": "in [0, 1) (a fraction of full speed)",
           "export.action_scale": "in (0, 1]", "export.temperature": "> 0", "export.inflate_m": ">= 0"}
 #: the symmetries an augmentation draws from (mosab/agents/mirror.py)
 AUGMENTS = ("none", "mirror", "rot90", "mirror_rot90")
@@ -52,6 +55,7 @@ CHOICES = {"train.lr_schedule": ("constant", "linear"), "train.head_augment": AU
            "bench.sb3_vec": ("auto", "dummy", "subproc"),
            "bench.predictor.behaviour": ("sgolam", "oracle", "random", "checkpoint"),
            "bench.predictor.budget": ("tiny", "default", "large"), "bench.predictor.augment": AUGMENTS,
+           "pretrain.augment": AUGMENTS, "pretrain.teacher": "agent",
            "export.format": ("torch_export", "checkpoint"),
            "model.head.name": "head", "model.action.name": "action", "curriculum.name": "curriculum",
            "grad_stop.name": "grad_stop", "agent.name": "agent", "scenes.source": "scene_source"}
@@ -305,6 +309,9 @@ def what_runs(value) -> str | None:
         return "mosab bench adaptation needs checkpoint=<run dir or checkpoint file>"
     if command == "export" and checkpoint in (None, ""):
         return "mosab export needs checkpoint=<run dir, checkpoint file or shipped name>"
+    if (value("model.init") == "pretrain" or command == "pretrain") and head == "none" \
+            and not value("pretrain.actor_weight"):
+        return "with head=none the clone is the encoder and the actor: set pretrain.actor_weight > 0 (or model.init=null)"
     if command == "train" and learned:
         per_update = value("world.num_envs") * value("train.rollout_steps")
         if value("train.total_steps") < per_update:

@@ -38,6 +38,7 @@ REMOVED = {
     "task.reward_distance": "signed",
     "task.gt_kappa": None,
     "bench.predictor.relabel_turns": False,
+    "bench.predictor.save": None,  # the clone is written by `mosab pretrain` now
 }
 #: dotted key -> what every run before the key had, where that is not today's default
 ADDED = {

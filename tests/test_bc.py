@@ -9,6 +9,7 @@ from hydra import compose, initialize_config_module
 
 from mosab.agents.actions import DiffDriveGaussian, DiffDriveTanh, Discrete
 from mosab.errors import ConfigError
+from mosab.guard import check_types
 from mosab.eval import predictor
 from mosab.pretrain import data as td
 from mosab.task.core import StateInputs
@@ -120,7 +121,7 @@ def test_the_warm_up_trains_the_critic_and_leaves_the_actor_as_it_was(tmp_path):
     tr.update(batch)
     assert not all(torch.equal(v, actor0[k]) for k, v in tr.model.actor.state_dict().items())
     with pytest.raises(ConfigError, match="actor_warmup_updates must be >= 0"):
-        Trainer(config("train.actor_warmup_updates=-1"), tmp_path / "b")
+        check_types(config("train.actor_warmup_updates=-1"))  # the check when a job starts
 
 
 @pytest.mark.parametrize("fusion", ["late", "early"])

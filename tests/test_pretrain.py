@@ -14,6 +14,7 @@ from hydra import compose, initialize_config_module
 from conftest import run_mosab
 from mosab.agents.checkpoint_io import write_init
 from mosab.errors import ConfigError
+from mosab.guard import check_types
 from mosab.pretrain import data as teacher_data, stage as pretrain
 from mosab.train.ppo import Trainer
 
@@ -129,7 +130,7 @@ def test_a_map_only_clone_is_the_encoder_and_the_actor(tmp_path):
     with pytest.raises(ConfigError, match="the file holds no head, the configured model has one"):
         Trainer(config(f"model.init={made['path']}"), tmp_path / "with_head")
     with pytest.raises(ConfigError, match="with head=none the clone is the encoder and the actor"):
-        pretrain.clone(config("+ablation=map_only", "pretrain.actor_weight=0"))
+        check_types(config("+ablation=map_only", "pretrain.actor_weight=0", "model.init=pretrain"))  # at job start
 
 
 def test_a_goal_polar_clone_learns_the_closest_targets_angle_and_distance(tmp_path):

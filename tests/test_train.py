@@ -14,6 +14,7 @@ from hydra import compose, initialize_config_module
 from conftest import run_mosab
 from mosab import registry
 from mosab.errors import ConfigError
+from mosab.guard import check_types
 from mosab.task.core import StateInputs
 from mosab.train import checkpoint
 from mosab.train.ppo import Trainer
@@ -235,7 +236,7 @@ def test_a_linear_learning_rate_falls_from_train_lr_towards_zero_at_total_steps(
     const.train()
     assert "lr" not in pd.read_csv(tmp_path / "const" / "metrics.csv")  # constant runs keep their columns
     with pytest.raises(ConfigError, match="train.lr_schedule must be one of constant, linear"):
-        trainer(tmp_path / "bad", "train.lr_schedule=cosine")
+        check_types(config("train.lr_schedule=cosine"))  # the check when a job starts
 
 
 def _head_reads(tr, slot: str) -> bool:
@@ -286,7 +287,10 @@ def test_a_head_config_without_state_slots_reads_every_allowed_slot():
     from mosab.agents.policy import _head_slots
     from mosab.task.state import HEAD_SLOTS
 
-    assert _head_slots(OmegaConf.create({"name": "waypoint_bins"})) == HEAD_SLOTS[:-1]  # all but the newer hint
+    from mosab.removed import saved_config
+
+    head = saved_config({"model": {"head": {"name": "waypoint_bins"}}}, "old")["model"]["head"]
+    assert _head_slots(OmegaConf.create(head)) == HEAD_SLOTS[:-1]  # all but the newer hint
     assert HEAD_SLOTS[-1] == "target"
     assert _head_slots(OmegaConf.create({"state_slots": ["goal", "collision"]})) == ("collision", "goal")
 
@@ -439,7 +443,7 @@ def test_train_task_sets_the_training_episodes_and_every_evaluation_keeps_the_pr
     assert trainer(tmp_path / "plain").task.task_cfg.max_steps == 200  # no train.task: the training episodes are task's
     for key in ("history", "num_categories", "k_maxx"):  # the model's shape, and a typo, are refused by name
         with pytest.raises(ConfigError, match=f"train.task cannot set {key}"):
-            trainer(tmp_path / "bad", f"+train.task={{{key}:3}}")
+            check_types(config(f"+train.task={{{key}:3}}"))
 
 
 def test_state_inputs_reach_training_the_periodic_evaluation_and_the_checkpoints_agent(tmp_path):
@@ -540,4 +544,4 @@ def test_the_head_also_learns_from_each_minibatch_in_another_symmetry(tmp_path, 
             assert torch.equal(other["coarse_map"][0], torch.rot90(mb["coarse_map"][0], q, (-2, -1)))
         assert not torch.equal(other["coarse_map"], mb["coarse_map"])  # never the identity
     with pytest.raises(ConfigError, match="train.head_augment must be one of none, mirror, rot90, mirror_rot90"):
-        trainer(tmp_path / "bad", "train.head_augment=flip")
+        check_types(config("train.head_augment=flip"))

@@ -43,7 +43,6 @@ import numpy as np
 import torch
 from omegaconf import open_dict
 
-from mosab.agents.mirror import AUGMENTS  # none | mirror | rot90 | mirror_rot90
 from mosab.errors import ConfigError
 # the teacher's data and the supervised training are pre-training's (Dataset: the bench's datasets)
 from mosab.pretrain.data import Dataset, Net, batches, clone_mask, collect, crop_slot, for_model, train_supervised
@@ -53,7 +52,6 @@ BUDGETS = {  # env steps per env (train, test), sample stride, epochs
     "default": (9000, 1500, 2, 8),
     "large": (27000, 1500, 2, 8),  # 3x the training data; the test data is default's, so the two compare
 }
-BEHAVIOURS = ("sgolam", "oracle", "random", "checkpoint")
 
 
 @dataclass(frozen=True)
@@ -75,36 +73,14 @@ class Settings:
 
 
 def settings(cfg) -> Settings:
+    """``bench.predictor`` with its budget spelt out (its values are checked when the job starts: mosab/guard.py)."""
     p = cfg.bench.predictor
-    if str(p.behaviour) not in BEHAVIOURS:
-        raise ConfigError(f"bench.predictor.behaviour must be one of {', '.join(BEHAVIOURS)}, got {p.behaviour!r}")
-    if str(p.budget) not in BUDGETS:
-        raise ConfigError(f"bench.predictor.budget must be one of {', '.join(BUDGETS)}, got {p.budget!r}")
-    if str(p.augment) not in AUGMENTS:
-        raise ConfigError(f"bench.predictor.augment must be one of {', '.join(AUGMENTS)}, got {p.augment!r}")
-    actor_weight, actor_min_linear = float(p.actor_weight), float(p.actor_min_linear)
-    if actor_weight < 0:
-        raise ConfigError(f"bench.predictor.actor_weight must be >= 0 (0: no behaviour cloning), got {actor_weight}")
-    if not 0 <= actor_min_linear < 1:
-        raise ConfigError(f"bench.predictor.actor_min_linear must be in [0, 1) (a fraction of full speed), "
-                          f"got {actor_min_linear}")
-    if actor_weight > 0 and str(p.behaviour) in ("random", "checkpoint"):
-        raise ConfigError(f"bench.predictor.actor_weight clones the behaviour's actions: use behaviour=sgolam or "
-                          f"oracle, got {p.behaviour}")
-    if p.relabel is not None and str(p.behaviour) not in ("sgolam", "oracle"):
-        raise ConfigError(f"bench.predictor.relabel labels a checkpoint's states with the behaviour's commands: use "
-                          f"behaviour=sgolam or oracle, got {p.behaviour}")
-    if cfg.model.head.name != "waypoint_bins":
-        raise ConfigError(f"bench predictor scores the 12-bin label: needs head=waypoint_bins, got {cfg.model.head.name}")
     train_steps, test_steps, stride, epochs = BUDGETS[str(p.budget)]
-    relabel_steps = 0
-    if p.relabel is not None:
-        relabel_steps = int(p.relabel_steps) if p.relabel_steps is not None else train_steps
-        if relabel_steps < 1:
-            raise ConfigError(f"bench.predictor.relabel_steps must be >= 1 (env steps per env), got {relabel_steps}")
+    relabel_steps = 0 if p.relabel is None else int(p.relabel_steps) if p.relabel_steps is not None else train_steps
     return Settings(str(p.behaviour), str(p.budget), train_steps, test_steps, stride,
                     int(p.epochs) if p.epochs is not None else epochs, None if p.relabel is None else str(p.relabel),
-                    relabel_steps, str(p.augment), actor_weight, actor_min_linear, int(cfg.seed), _clone(cfg))
+                    relabel_steps, str(p.augment), float(p.actor_weight), float(p.actor_min_linear), int(cfg.seed),
+                    _clone(cfg))
 
 
 def _clone(cfg) -> str | None:
@@ -278,7 +254,7 @@ def checkpoint_variants(cfg, s: Settings, parts: list[Dataset], test: Dataset, v
     ck.modules().load_state_dict(st["model"])
     ck_net = _net(ck, bf16)
     variants["C_checkpoint_head"] = _predict(ck_net, test)
-    ck_augment = str(ck_cfg.train.get("head_augment", "none"))  # what its head trained on in PPO
+    ck_augment = str(ck_cfg.train.head_augment)  # what its head trained on in PPO
     if ck_augment != "none":
         variants["C_checkpoint_head_symmetric"] = _predict_symmetric(ck_net, test, ck_augment, dims)
     if ck_net.actor is not None and ck.action.dim == 2:  # how close it drives to the behaviour

@@ -65,7 +65,6 @@ def clone(cfg) -> dict:
     """The clone of ``cfg``: found in ``pretrain.cache`` by its :func:`key`, else made and stored
     there; also copied to ``pretrain.out``.  Returns its path, key, env steps, this call's seconds
     (0 when found), the seconds it took to make and whether it was found."""
-    check(cfg)
     k, t0 = key(cfg), time.perf_counter()
     path = Path(str(cfg.pretrain.cache)).expanduser() / f"{k}.pt"
     cached = path.is_file()
@@ -82,7 +81,6 @@ def clone(cfg) -> dict:
 
 def find(cfg) -> str | None:
     """The clone of ``cfg`` where the cache holds it, else None (nothing is made)."""
-    check(cfg)
     path = Path(str(cfg.pretrain.cache)).expanduser() / f"{key(cfg)}.pt"
     return str(path) if path.is_file() else None
 
@@ -116,30 +114,6 @@ def key(cfg) -> str:
                 teacher=teacher_params(str(ev.pretrain.teacher)), model=model, bf16=use_bf16(ev.train.bf16),
                 layout=LAYOUT)
     return hashlib.sha1(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
-def check(cfg) -> None:
-    """One-line errors for a pretrain section the stage cannot run."""
-    from mosab import registry
-    from mosab.agents.mirror import AUGMENTS
-
-    p = cfg.pretrain
-    registry.get("agent", str(p.teacher))  # an unknown name lists the registered agents
-    for name in ("num_envs", "steps", "stride", "epochs"):
-        if int(p[name]) < 1:
-            raise ConfigError(f"pretrain.{name} must be >= 1, got {p[name]}")
-    if float(p.lr) <= 0:
-        raise ConfigError(f"pretrain.lr must be > 0, got {p.lr}")
-    if str(p.augment) not in AUGMENTS:
-        raise ConfigError(f"pretrain.augment must be one of {', '.join(AUGMENTS)}, got {p.augment!r}")
-    if float(p.actor_weight) < 0:
-        raise ConfigError(f"pretrain.actor_weight must be >= 0 (0: no behaviour cloning), got {p.actor_weight}")
-    if not 0 <= float(p.actor_min_linear) < 1:
-        raise ConfigError(f"pretrain.actor_min_linear must be in [0, 1) (a fraction of full speed), "
-                          f"got {p.actor_min_linear}")
-    if cfg.model.head.name == "none" and float(p.actor_weight) == 0:
-        raise ConfigError("with head=none the clone is the encoder and the actor: set pretrain.actor_weight > 0 "
-                          "(or model.init=null)")
 
 
 def make(cfg):

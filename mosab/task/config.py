@@ -44,24 +44,12 @@ class TaskConfig:
             raise ConfigError(f"task config: {err}") from None
 
 
-#: task keys that shape the model: the training episodes cannot differ from the evaluations' in these
-MODEL_TASK_KEYS = ("num_categories", "history")
-
-
 def training_task(cfg):
     """``cfg`` with ``train.task`` merged over ``task``: the config of the training episodes
     (``cfg`` itself keeps ``task``, the episodes every evaluation uses)."""
-    from omegaconf import DictConfig, OmegaConf, open_dict
+    from omegaconf import OmegaConf, open_dict
 
-    over = cfg.train.get("task")
-    if over is not None and not isinstance(over, DictConfig):
-        raise ConfigError(f"train.task must map task keys to values, e.g. {{k_max: 6}}, got {over!r}")
-    over = {} if over is None else OmegaConf.to_container(over, resolve=True)
-    known = set(cfg.task.keys()) - set(MODEL_TASK_KEYS)
-    bad = sorted(set(over) - known)
-    if bad:
-        raise ConfigError(f"train.task cannot set {', '.join(bad)}: it overrides the training episodes' "
-                          f"{', '.join(sorted(known))}; set the model's {', '.join(MODEL_TASK_KEYS)} in task")
+    over = OmegaConf.to_container(cfg.train.task, resolve=True)  # its keys are checked when the job starts (guard.py)
     if not over:
         return cfg
     out = cfg.copy()

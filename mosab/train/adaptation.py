@@ -23,7 +23,6 @@ import numpy as np
 from omegaconf import open_dict
 
 from mosab.agents.checkpoint_io import check_model, config, load, of
-from mosab.errors import ConfigError
 
 
 def first_episodes(run_cfg, st: dict, live: bool, keep_optimizer: bool) -> dict:
@@ -63,13 +62,11 @@ def first_episodes(run_cfg, st: dict, live: bool, keep_optimizer: bool) -> dict:
 
 
 def measure(cfg) -> dict:
-    """The JSON of ``mosab bench adaptation``."""
-    if cfg.get("checkpoint") in (None, ""):
-        raise ConfigError("mosab bench adaptation needs checkpoint=<run dir or checkpoint file>")
+    """The JSON of ``mosab bench adaptation`` (a checkpoint is required when the job starts: mosab/guard.py)."""
     path = of(cfg)
     st = load(path)
     run_cfg = config(st, f"checkpoint {str(path)!r}")
-    lr, head_weight = cfg.bench.adaptation.get("lr"), cfg.bench.adaptation.get("head_weight")
+    lr, head_weight = cfg.bench.adaptation.lr, cfg.bench.adaptation.head_weight
     keep_optimizer = lr is None or float(lr) == float(run_cfg.train.lr)  # its state holds the run's lr
     with open_dict(run_cfg):
         run_cfg.train.threads = int(cfg.train.threads)

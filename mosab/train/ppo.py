@@ -27,7 +27,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 from mosab import io, runinfo
 from mosab.agents.actions import LOG_PROB, POLICY_ACTION
 from mosab.agents.encoders import scale_maps
-from mosab.agents.mirror import AUGMENTS, other_symmetries, transform_batch
+from mosab.agents.mirror import other_symmetries, transform_batch
 from mosab.agents.policy import SearchModel, build_model
 from mosab.errors import ConfigError, Stopped, TrainingDiverged
 from mosab.precision import use_bf16
@@ -41,7 +41,6 @@ from mosab.train import checkpoint
 from mosab.train.logger import CsvLog
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
-LR_SCHEDULES = ("constant", "linear")  # train.lr_schedule
 
 
 def run(cfg, run_dir: Path):
@@ -78,18 +77,10 @@ class Trainer:
         params = list({id(p): p for p in self.modules.parameters()}.values())
         fused = bool(t.fused_adam) and all(p.is_floating_point() for p in params)
         self.optim = torch.optim.Adam(params, lr=float(t.lr), eps=float(t.adam_eps), fused=fused)
-        self.lr_schedule = str(t.get("lr_schedule", "constant"))
-        if self.lr_schedule not in LR_SCHEDULES:
-            raise ConfigError(f"train.lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {self.lr_schedule!r}")
+        self.lr_schedule = str(t.lr_schedule)  # values are checked when the job starts (mosab/guard.py)
         self.head_weight = float(cfg.model.head.weight) if self.model.head is not None else 0.0
-        self.head_augment = str(t.get("head_augment", "none"))
-        if self.head_augment not in AUGMENTS:
-            raise ConfigError(f"train.head_augment must be one of {', '.join(AUGMENTS)}, got {self.head_augment!r}")
-        if self.model.head is None:
-            self.head_augment = "none"
-        self.actor_warmup_updates = int(t.get("actor_warmup_updates", 0))
-        if self.actor_warmup_updates < 0:
-            raise ConfigError(f"train.actor_warmup_updates must be >= 0 updates (0: off), got {t.actor_warmup_updates}")
+        self.head_augment = str(t.head_augment) if self.model.head is not None else "none"
+        self.actor_warmup_updates = int(t.actor_warmup_updates)
         self.env_steps, self.updates = 0, 0
         self.best_score = -math.inf
         # training wall time: earlier sittings (a resumed run's checkpoint) plus this one's
