@@ -3,7 +3,6 @@ kept in a module of their own so that reading run folders never imports the
 study or the trainer."""
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import yaml
@@ -40,27 +39,3 @@ def k_span(ks) -> str | None:
     """``"1-3"`` for the numbers of targets 1, 2, 3; ``"4"`` for one; None for none."""
     ks = sorted(int(k) for k in ks)
     return None if not ks else str(ks[0]) if ks[0] == ks[-1] else f"{ks[0]}-{ks[-1]}"
-
-
-#: what :func:`copy_record` keeps of a run folder: all that a report reads (not the
-#: checkpoints, the training episodes or videos)
-RECORD_FILES = ("run.json", ".hydra/config.yaml", "metrics.csv", "train_summary.json", FAILED_FILE)
-RECORD_EVAL_SUFFIXES = (".csv", ".json", ".yaml", ".png")
-
-
-def copy_record(run: Path, dest: Path) -> Path:
-    """Copy the part of run folder ``run`` that a report reads into ``dest`` (a few
-    hundred kB), so that a committed report can be rebuilt, and compared against,
-    after the run folder itself is gone: ``mosab report <report>/runs``."""
-    run, dest = Path(run), Path(dest)
-    tmp = dest.with_name(dest.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    files = [run / f for f in RECORD_FILES if (run / f).is_file()]
-    files += [f for f in sorted((run / EVAL_DIR).rglob("*")) if f.is_file() and f.suffix in RECORD_EVAL_SUFFIXES]
-    for f in files:
-        target = tmp / f.relative_to(run)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(f, target)
-    shutil.rmtree(dest, ignore_errors=True)  # the new copy replaces the old one whole
-    tmp.rename(dest)
-    return dest
