@@ -78,14 +78,15 @@ model:
   fusion: late           # late (state MLP + narrow LayerNorm'd map projection) | early (the paper's SB3 MLP)
   hidden: 64             # actor and critic MLP width
   map_proj: 32           # width of the map projection in late fusion
-  # null | pretrain: the supervised start of the `pretrain:` section, found in its cache or made there |
-  # a file (a clone of `mosab pretrain pretrain.out=<file>`); its env steps count toward train.total_steps
-  init: null
+  # pretrain (the method): the cloned start of the `pretrain:` section, found in its cache or made there |
+  # a file (a clone of `mosab pretrain pretrain.out=<file>`) | null (pure RL, +ablation=pure_rl);
+  # its env steps count toward train.total_steps
+  init: pretrain
   # true: the state vector ends in a target slot, per direction bin exp(-d / 3 m) of the shortest
   # path over the coarse crop's free space to a still-wanted target the map shows
   # (mosab/mapping/frontier.py::target_path_closeness); what SGoLAM plans along once it has seen
-  # one (+ablation=target_hint: the policy and the head read it)
-  target_hint: false
+  # one; the policy and the head read it (+ablation=no_target_hint: off)
+  target_hint: true
 
 train:                   # PPO (paper values; the paper's "num mini batch 64" was a minibatch of 64 samples)
   total_steps: 4500000
@@ -100,8 +101,8 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   epochs: 4
   lr: 1.0e-4
   # constant | linear: from lr towards 0 at total_steps, per update (CleanRL's annealing;
-  # +ablation=lr_linear). A resume that raises total_steps follows the new total
-  lr_schedule: constant
+  # the method; +ablation=lr_constant: off). A resume that raises total_steps follows the new total
+  lr_schedule: linear
   adam_eps: 1.0e-5
   clip: 0.1
   entropy: 0.005
@@ -111,12 +112,12 @@ train:                   # PPO (paper values; the paper's "num mini batch 64" wa
   gae_lambda: 0.95
   reward_scale: 1.0
   # the head also learns from a copy of each minibatch in another of the view's symmetries (mosab/agents/mirror.py):
-  # none | mirror (left-right) | rot90 (1-3 quarter turns) | mirror_rot90 (one of the square's 7; +ablation=head_symmetries)
-  head_augment: none
+  # none (+ablation=no_head_symmetries) | mirror (left-right) | rot90 (1-3 quarter turns) | mirror_rot90 (one of the square's 7)
+  head_augment: mirror_rot90
   # updates at the start in which only the critic and the head learn (the PPO losses leave the shared
   # encoder alone): the actor stays as model.init left it while the value function catches up (a
   # cloned actor meets a random critic; Ramrakhya et al. 2023, PIRLNav). 0: off
-  actor_warmup_updates: 0
+  actor_warmup_updates: 10
   bf16: auto             # bf16 autocast for the encoders: auto = where the hardware computes bf16 (CPU AMX or AVX512-BF16, CUDA), float32 elsewhere (mosab/precision.py)
   channels_last: true
   fused_adam: true

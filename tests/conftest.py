@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,9 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 SHARED_SCENES = REPO.parent / "shared" / "scenes" / "igibson"
 MOSAB = Path(sys.executable).with_name("mosab")
+# the clones the pre-training stage makes (model.init=pretrain, the method) stay out of ~/.cache:
+# one folder per test process, shared by its tests and the commands they run
+os.environ.setdefault("MOSAB_CACHE", tempfile.mkdtemp(prefix="mosab-test-cache-"))
 
 
 def run_mosab(*args: str, cwd: Path | None = None, env: dict | None = None, timeout: float = 300):

@@ -12,3 +12,5 @@ train:
   rollout_steps: 2048
   minibatch: 64
   lr: 1.0e-4
+pretrain:
+  stride: 8              # 54,000 samples of 224 + 84 px crops (~9 GB) instead of 216,000

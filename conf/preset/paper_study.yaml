@@ -11,7 +11,7 @@
 defaults:
   - cpu
 train:
-  total_steps: 1998848   # 488 updates of 4096 samples: the 2M budget of the learning study
+  total_steps: 4500000   # the paper's budget per seed, pre-training included (PPO gets the rest)
   threads: 1
 eval:
   splits: {seen: "igibson:train", unseen: "procedural:test"}

@@ -7,7 +7,7 @@
 defaults:
   - cpu
 train:
-  total_steps: 163840    # 40 updates of 4096 samples
+  total_steps: 195840    # 32,000 of pre-training (below) + 40 PPO updates of 4096 samples
   threads: 1
   eval_every: 10
   eval_scenes: 8
@@ -21,3 +21,5 @@ eval:
 report:
   name: quickstart
   note: "Quickstart study: 164k training steps per learned arm on 2 CPU cores (the paper trains 4.5M), one seed; a smoke test of the pipeline, not the paper's numbers."
+pretrain:
+  steps: 2000           # x 16 teacher envs: a short clone (the method's is 27,000)

@@ -12,7 +12,7 @@ task:
 scenes:
   num_scenes: 4
 train:
-  total_steps: 512
+  total_steps: 704       # 192 of pre-training (below) + 4 PPO updates of 128
   rollout_steps: 32
   minibatch: 64
   epochs: 2
@@ -25,3 +25,7 @@ train:
 eval:
   num_scenes: 2
   episodes_per_scene: 2
+pretrain:                # a seconds-long clone: 4 teacher envs x 48 steps, one epoch
+  num_envs: 4
+  steps: 48
+  epochs: 1
