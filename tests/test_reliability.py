@@ -27,7 +27,7 @@ from mosab.train.ppo import Trainer
 
 WALL_CLOCK = {"sps", "time_collect_s", "time_update_s", "time_eval_s", "time_s", "wall_s"}
 #: 8 updates of 128 env steps, a checkpoint every 2, periodic evaluations at 2, 4, 6, 8
-SMOKE = ("preset=smoke", "train.threads=1", "train.total_steps=1024", "train.checkpoint_every=2",
+SMOKE = ("preset=smoke", "model.init=null", "train.threads=1", "train.total_steps=1024", "train.checkpoint_every=2",
          "eval.after_train=false", "train.progress=false")
 
 

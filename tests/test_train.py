@@ -30,7 +30,7 @@ def trainer(tmp_path: Path, *overrides: str) -> Trainer:
 
 
 COMPONENT_RUNS = [
-    ("head=goal_polar",), ("head=none",), ("action=diffdrive_tanh",), ("action=discrete",),
+    ("head=goal_polar",), ("head=none",), ("action=diffdrive_tanh",), ("action=discrete", "pretrain.actor_weight=0"),
     ("curriculum=gt_only",), ("curriculum=pred_only",), ("curriculum=constant",), ("curriculum=linear",),
     ("grad_stop=pred_episodes",), ("grad_stop=always",),
     ("encoder=nature", "obs.coarse_px=40", "obs.fine_px=40"),

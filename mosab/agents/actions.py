@@ -49,7 +49,7 @@ class _Action:
         """The policy action whose ``to_env`` is ``command`` (clipped into the reachable
         range): the target of behaviour cloning (``bench.predictor.actor_weight``)."""
         raise ConfigError(f"behaviour cloning needs a continuous action (model.action=diffdrive_gaussian "
-                          f"or diffdrive_tanh), got {type(self).__name__}")
+                          f"or diffdrive_tanh), got {type(self).__name__}; or clone no actor with pretrain.actor_weight=0")
 
 
 class _Continuous(_Action):
