@@ -44,6 +44,11 @@ REMOVED = {
 ADDED = {
     "eval.pick": "best",  # 4887f3a, 2026-12-16: a run folder's best checkpoint
     "model.action.reverse": True,  # 2962690, 2026-12-16: the paper's [-1, 1] linear command
+    # the switches of the method's recipe, added off (today's defaults are the method)
+    "model.target_hint": False,  # d282f00, 2026-12-20
+    "train.actor_warmup_updates": 0,  # ea8e0c2, 2026-12-20
+    "train.lr_schedule": "constant",  # dcc0eb3, 2026-12-21
+    "train.head_augment": "none",  # a9a5593, 2026-12-21
     # 3692632, 2026-12-13: the head read every slot it may, the previous action too
     "model.head.state_slots": ["pred_history", "pose_var", "pred_circvar", "collision", "collision_recent",
                                "prev_action", "goal"],

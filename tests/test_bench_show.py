@@ -221,7 +221,7 @@ def _check_model_init(path, tmp_path):
         assert torch.equal(v, saved["encoder"][k]), k
     for k, v in tr.model.actor.state_dict().items():  # the behaviour clone
         assert torch.equal(v, saved["actor"][k]), k
-    fresh = Trainer(config(), tmp_path / "b")
+    fresh = Trainer(config("model.init=null"), tmp_path / "b")
     assert fresh.pretrain_env_steps == 0
     assert not all(torch.equal(v, saved["head"][k]) for k, v in fresh.model.head.state_dict().items())
     with pytest.raises(ConfigError, match="does not match"):
@@ -246,8 +246,8 @@ def test_bench_predictor_cache_reads_back_the_same_data_and_symmetries_train(tmp
     for key in ("train_samples", "test_samples", "test_target_mapped_frac", "D_majority_top1", "D_mapped_bearing_top1"):
         assert a[key] == b[key]
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == cached
-    # a head that reads the target slot: the same cached datasets, the slot read off their crops
-    third = run_mosab(*common, "+ablation=target_hint", f"hydra.run.dir={tmp_path}/f", cwd=tmp_path)
+    # a head without the target slot: the same cached datasets, the slot left out of their states
+    third = run_mosab(*common, "+ablation=no_target_hint", f"hydra.run.dir={tmp_path}/f", cwd=tmp_path)
     assert third.returncode == 0, third.stderr
     f = json.loads(third.stdout.strip().splitlines()[-1])
     assert f["D_majority_top1"] == a["D_majority_top1"] and f["collect_s"] < a["collect_s"]
@@ -294,7 +294,7 @@ def test_relabelled_rollouts_follow_the_checkpoint_and_record_the_behaviours_com
     from mosab.eval import predictor
     from mosab.pretrain import data as teacher_data
 
-    run_dir, hint = tmp_path / "train", "+ablation=target_hint"
+    run_dir, hint = tmp_path / "train", "model.target_hint=true"
     res = run_mosab("train", "preset=smoke", hint, "eval.after_train=false", "train.eval_every=0",
                     f"hydra.run.dir={run_dir}", cwd=tmp_path)
     assert res.returncode == 0, res.stderr

@@ -84,7 +84,7 @@ def test_the_program_loads_with_torch_alone_and_acts_like_the_learned_agent(smok
     cfg = checkpoint_io.config(st)
     assert not cfg.train.bf16  # the program is float32; a bf16 agent would differ by bf16 rounding
     task = build_task(cfg, num_envs=4, seed=7)
-    agent = LearnedAgent(checkpoint_io.load_model(st, task), deterministic=True,
+    agent = LearnedAgent(checkpoint_io.load_model(st, task), deterministic=True, inputs=StateInputs.of(cfg.model),
                          temperature=TEMPERATURE * float(cfg.model.head.temperature))
     rec = record(task, agent)
     # the contract the program documents: the direction slot carries the previous prediction
@@ -120,11 +120,11 @@ def test_the_metadata_holds_the_knobs_crops_and_state_layout(smoke_run, exported
         {"action_scale": 0.55, "temperature": 0.1, "inflate_m": 0.05}
     assert {k: meta["obs"][k] for k in ("coarse_px", "coarse_m", "fine_px", "fine_m")} == \
         {k: cfg.obs[k] for k in ("coarse_px", "coarse_m", "fine_px", "fine_m")}
-    sl = slots(12, cfg.task.history, cfg.task.num_categories)
+    sl = slots(12, cfg.task.history, cfg.task.num_categories, target=True)
     assert meta["state"]["slots"] == {k: [v.start, v.stop] for k, v in sl.items()}
-    assert meta["state"]["dim"] == sl["goal"].stop == summary["state_dim"]
+    assert meta["state"]["dim"] == sl["target"].stop == summary["state_dim"]
     assert meta["num_bins"] == 12 and meta["has_head"] is True and meta["mosab_version"]
-    assert meta["target_hint"] is False and "target" not in meta["state"]["slots"]  # the default: no target slot
+    assert meta["target_hint"] is True and "target" in meta["state"]["slots"]  # the method reads the target slot
     assert meta["checkpoint"] == str((smoke_run / "checkpoints" / "latest.pt").resolve())
 
 
@@ -205,7 +205,7 @@ def test_an_unknown_format_or_a_missing_checkpoint_is_a_one_line_error(smoke_run
 @pytest.mark.parametrize("overrides", [("action=diffdrive_tanh",), ("+ablation=discrete_actions",),
                                        ("+ablation=reverse",),
                                        ("+ablation=map_only",), ("+ablation=goal_prediction",),
-                                       ("+ablation=target_hint",),
+                                       ("+ablation=no_target_hint",),
                                        ("encoder=paper", "obs.coarse_px=40", "obs.fine_px=40")],
                          ids=lambda o: " ".join(o))
 def test_every_action_parametrisation_and_head_exports_like_the_agent(tmp_path, overrides):

@@ -37,12 +37,13 @@ def test_the_key_changes_with_what_decides_the_clone_and_not_with_the_rest():
     assert pretrain.key(config("seed=5", "pretrain.seed=0")) == base  # a fixed pretrain.seed: one clone for all seeds
     changed = [("seed=1",), ("pretrain.steps=100",), ("pretrain.augment=none",), ("pretrain.teacher=oracle",),
                ("pretrain.actor_min_linear=0.2",), ("obs.coarse_px=40",), ("model.hidden=32",), ("head=goal_polar",),
-               ("+ablation=target_hint",), ("+train.task.k_max=2",), ("world.geodesic.label=grid",),
+               ("+ablation=no_target_hint",), ("+train.task.k_max=2",), ("world.geodesic.label=grid",),
                ("scenes.num_scenes=3",), ("task.reward_found=5",), ("model.action.log_std_init=-2",)]
     keys = {overrides: pretrain.key(config(*overrides)) for overrides in changed}
     assert base not in keys.values() and len(set(keys.values())) == len(changed)
     # arms that differ only in PPO's settings and where they start from share one clone
-    shared = {pretrain.key(config(f"+ablation={a}")) for a in ("target_hint", "target_hint_bc_moving", "symmetric_clone")}
+    shared = {pretrain.key(config(f"+ablation={a}"))
+              for a in ("ours", "lr_constant", "no_head_symmetries", "no_grad_flow", "committed_clone", "pure_rl")}
     assert len(shared) == 1
 
 
@@ -75,7 +76,7 @@ def test_ppo_trains_on_what_the_pretraining_leaves_of_the_budget(tmp_path):
 
 
 def test_a_clone_made_twice_with_one_seed_is_the_same_and_leaves_the_global_rngs_alone():
-    cfg = config("+ablation=target_hint", *TINY)
+    cfg = config(*TINY)
     torch.manual_seed(3)
     np.random.seed(3)
     expected = torch.rand(3), np.random.rand(3)
@@ -84,7 +85,7 @@ def test_a_clone_made_twice_with_one_seed_is_the_same_and_leaves_the_global_rngs
     first, meta = pretrain.make(cfg)
     assert torch.equal(torch.rand(3), expected[0]) and np.array_equal(np.random.rand(3), expected[1])
     second, _ = pretrain.make(cfg)
-    other, _ = pretrain.make(config("+ablation=target_hint", *TINY, "pretrain.seed=1"))
+    other, _ = pretrain.make(config(*TINY, "pretrain.seed=1"))
     for name in ("encoder", "head", "actor"):
         a, b, c = (getattr(m, name).state_dict() for m in (first, second, other))
         assert all(torch.equal(a[k], b[k]) for k in a), name
@@ -136,7 +137,7 @@ def test_a_map_only_clone_is_the_encoder_and_the_actor(tmp_path):
 def test_a_goal_polar_clone_learns_the_closest_targets_angle_and_distance(tmp_path):
     cfg = config("+ablation=goal_prediction", *TINY, "pretrain.epochs=6")
     ev = pretrain.stage_config(cfg)
-    data = teacher_data.collect(ev, 48, 2, 0, "sgolam", 0.3)
+    data = teacher_data.for_model(teacher_data.collect(ev, 48, 2, 0, "sgolam", 0.3), ev, ev.model)
     assert data.goal_angle.dtype == np.float32 and np.all(np.abs(data.goal_angle) <= math.pi)
     assert np.all(data.goal_dist >= 0) and data.goal_dist.max() > 0
 

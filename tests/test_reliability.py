@@ -27,7 +27,7 @@ from mosab.train.ppo import Trainer
 
 WALL_CLOCK = {"sps", "time_collect_s", "time_update_s", "time_eval_s", "time_s", "wall_s"}
 #: 8 updates of 128 env steps, a checkpoint every 2, periodic evaluations at 2, 4, 6, 8
-SMOKE = ("preset=smoke", "model.init=null", "train.threads=1", "train.total_steps=1024", "train.checkpoint_every=2",
+SMOKE = ("preset=smoke", "model.init=null", "train.lr_schedule=constant", "train.threads=1", "train.total_steps=1024", "train.checkpoint_every=2",
          "eval.after_train=false", "train.progress=false")
 
 
@@ -137,7 +137,8 @@ def test_resume_with_a_bigger_budget_extends_a_finished_run_to_the_uninterrupted
 
 def _trainer(run_dir: Path, *overrides: str, preset: str = "smoke") -> Trainer:
     with initialize_config_module("mosab.conf", version_base="1.3"):
-        cfg = compose("config", overrides=["command=train", f"preset={preset}", "train.threads=1", *overrides])
+        cfg = compose("config", overrides=["command=train", f"preset={preset}", "train.threads=1",
+                                                    "model.init=null", *overrides])  # PPO alone: the clone is test_pretrain's
     runinfo.seed_everything(int(cfg.seed))
     return Trainer(cfg, run_dir)
 

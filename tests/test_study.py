@@ -23,7 +23,7 @@ def test_a_block_names_a_split_or_a_source_and_its_split(tmp_path):
     assert (seen.scenes.source, seen.scenes.split) == ("igibson", "train")
     assert (unseen.scenes.source, unseen.scenes.split, unseen.scenes.num_scenes) == ("procedural", "test", 100)
     assert (seen.task.k_max, seen.task.max_steps, seen.eval.episodes_per_scene) == (6, 3500, 75)
-    assert cfg.task.k_max == 3 and cfg.train.total_steps == 1998848  # training keeps the CPU preset's task
+    assert cfg.task.k_max == 3 and cfg.train.total_steps == 4500000  # training keeps the CPU preset's task; the paper's budget
     plain = eval_config(config(), tmp_path, "test")
     assert (plain.scenes.source, plain.scenes.split) == ("procedural", "test")
     assert "scene source 'nowhere' is not in conf/scenes/" in config_error("eval.splits.seen=nowhere:train")

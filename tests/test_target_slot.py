@@ -133,8 +133,8 @@ def test_the_predictor_benchmark_appends_the_target_slot_a_model_reads():
 def test_the_head_reads_the_target_slot_only_where_the_state_has_it(tmp_path):
     from test_train import trainer
 
-    tr = trainer(tmp_path / "run", "+ablation=target_hint")
+    tr = trainer(tmp_path / "run")  # the method reads the slot
     sl = state_mod.slots(target=True)
     assert set(range(sl["target"].start, sl["target"].stop)) <= set(tr.model.head_index.tolist())
-    assert config_error("+ablation=target_hint", "model.target_hint=false") == \
+    assert config_error("model.target_hint=false") == \
         "model.head.state_slots names target, which the state has only with model.target_hint=true"

@@ -154,11 +154,10 @@ def test_every_ablation_composes_and_trains(tmp_path):
 
     # the clones' arms start from model.init=pretrained/<file> (relative to the cwd): smoke-sized ones here
     (tmp_path / "pretrained").mkdir()
-    for name in ("bc_target_hint_moving.pt", "bc_target_hint_moving_sym.pt"):
-        write_init(tmp_path / "pretrained" / name, trainer(tmp_path / "init", "+ablation=target_hint").model,
-                   {"made_by": "this test"}, actor=True)
+    write_init(tmp_path / "pretrained" / "bc_target_hint_moving_sym.pt", trainer(tmp_path / "init").model,
+               {"made_by": "this test", "pretrain_env_steps": 192}, actor=True)
     # one evaluation block per arm, of the smoke preset's episodes
-    res = run_mosab("-m", "+ablation=glob(*)", "preset=smoke", "train.total_steps=128", "train.eval_every=0",
+    res = run_mosab("-m", "+ablation=glob(*)", "preset=smoke", "train.total_steps=320", "train.eval_every=0",
                     "eval.splits.seen=null", f"hydra.sweep.dir={tmp_path}/sweep", cwd=tmp_path, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     runs = sorted((tmp_path / "sweep").glob("*/run.json"))
@@ -225,14 +224,14 @@ def test_gradient_stopping(tmp_path):
 
 
 def test_a_linear_learning_rate_falls_from_train_lr_towards_zero_at_total_steps(tmp_path):
-    tr = trainer(tmp_path, "train.lr_schedule=linear", "train.lr=0.001", "train.eval_every=0", "train.total_steps=1024")
+    tr = trainer(tmp_path, "model.init=null", "train.lr=0.001", "train.eval_every=0", "train.total_steps=1024")
     per_update = tr.task.num_envs * int(tr.cfg.train.rollout_steps)
     tr.train()
     lr = pd.read_csv(tmp_path / "metrics.csv")["lr"].to_numpy()
     expected = 0.001 * (1 - np.arange(len(lr)) * per_update / 1024)
     assert len(lr) == 1024 // per_update >= 2 and np.allclose(lr, expected)
     assert tr.optim.param_groups[0]["lr"] == pytest.approx(lr[-1])
-    const = trainer(tmp_path / "const", "train.eval_every=0")
+    const = trainer(tmp_path / "const", "model.init=null", "train.lr_schedule=constant", "train.eval_every=0")
     const.train()
     assert "lr" not in pd.read_csv(tmp_path / "const" / "metrics.csv")  # constant runs keep their columns
     with pytest.raises(ConfigError, match="train.lr_schedule must be one of constant, linear"):
@@ -302,7 +301,7 @@ def test_resnet18_weights_load_from_a_local_file_and_survive_the_init(tmp_path):
     weights = {**ResNet18Trunk().state_dict(), "fc.weight": torch.zeros(1000, 512), "fc.bias": torch.zeros(1000)}
     torch.save(weights, tmp_path / "resnet18.pth")  # a torchvision resnet18 state dict has these names
     tr = trainer(tmp_path / "run", "encoder=paper", "obs.coarse_px=40", "obs.fine_px=40", "world.num_envs=2",
-                 f"model.encoder.coarse.weights={tmp_path / 'resnet18.pth'}")
+                 "model.init=null", f"model.encoder.coarse.weights={tmp_path / 'resnet18.pth'}")
     loaded = tr.model.encoder.module.coarse.trunk.state_dict()
     assert all(torch.equal(loaded[k], v) for k, v in weights.items() if not k.startswith("fc."))
     torch.save({"conv1.weight": torch.zeros(64, 3, 7, 7)}, tmp_path / "partial.pth")
@@ -312,17 +311,17 @@ def test_resnet18_weights_load_from_a_local_file_and_survive_the_init(tmp_path):
 
 
 def test_checkpoint_round_trip_and_resume(tmp_path):
-    tr = trainer(tmp_path, "train.eval_every=0", "train.total_steps=256", "train.checkpoint_every=1")
+    tr = trainer(tmp_path, "model.init=null", "train.eval_every=0", "train.total_steps=256", "train.checkpoint_every=1")
     tr.train()
     st = checkpoint.load(tmp_path / "checkpoints" / "latest.pt")
     assert st["counters"]["env_steps"] == 256 and "curriculum" in st and "rng" in st["env"]["world"]
-    fresh = trainer(tmp_path / "other", "train.eval_every=0")
+    fresh = trainer(tmp_path / "other", "model.init=null", "train.eval_every=0")
     checkpoint.restore(fresh, st)
     for (k, a), b in zip(tr.modules.state_dict().items(), fresh.modules.state_dict().values()):
         assert torch.equal(a, b), k
     assert fresh.env_steps == 256 and fresh.curriculum.probability() == tr.curriculum.probability()
     # a longer run in the same folder resumes from the checkpoint instead of restarting
-    more = trainer(tmp_path, "train.eval_every=0", "train.total_steps=512", "train.checkpoint_every=1")
+    more = trainer(tmp_path, "model.init=null", "train.eval_every=0", "train.total_steps=512", "train.checkpoint_every=1")
     summary = more.train()
     assert summary["env_steps"] == 512
     assert len(more.metrics.rows) == 4
@@ -332,7 +331,7 @@ def test_checkpoint_round_trip_and_resume(tmp_path):
 
 
 def test_mismatched_checkpoint_names_the_keys(tmp_path):
-    tr = trainer(tmp_path, "train.eval_every=0", "train.total_steps=128", "train.checkpoint_every=1")
+    tr = trainer(tmp_path, "model.init=null", "train.eval_every=0", "train.total_steps=128", "train.checkpoint_every=1")
     tr.train()
     other = trainer(tmp_path / "o", "head=none")
     with pytest.raises(Exception, match="missing in checkpoint|not in this model"):
@@ -457,7 +456,7 @@ def test_state_inputs_reach_training_the_periodic_evaluation_and_the_checkpoints
     tr._eval_task.inputs = StateInputs()
     load_agent(ev, tr._eval_task).reset(tr._eval_task, np.arange(tr._eval_task.num_envs))
     assert tr._eval_task.inputs == inputs  # the checkpoint brings its own
-    assert trainer(tmp_path / "off").task.inputs == StateInputs()  # the default: the paper's inputs
+    assert trainer(tmp_path / "off", "+ablation=no_target_hint").task.inputs == StateInputs()  # the paper's inputs
 
 
 @pytest.mark.parametrize("key, value, loads", [

@@ -1,6 +1,6 @@
 # @package _global_
 # The paper's study on 2 CPU cores: every learned arm trained with the
-# CPU preset to 2M env steps (one thread per job, two jobs side by side), then
+# CPU preset to the paper's 4.5M env steps, pre-training included (one thread per job, two jobs side by side), then
 # every arm evaluated on the paper's protocol: k = 1-6, at most 3,500 steps, 75
 # episodes per scene, deterministic, prediction-only, the same episodes for every
 # arm; seen = the 8 iGibson training floor plans, unseen = 8 procedural test
