@@ -15,8 +15,18 @@
 # NatureCNN x 4 epochs on one machine, unseen / the paper's protocol / seen, +9.2 / +10.4 /
 # +4.2 pp at 2M, no interval clear of 0 (docs/experiments.md). The preset before:
 # preset=cpu_nature.
+# Training scenes: procedural apartments and the paper's 8 iGibson training plans, half the
+# episodes each (the iGibson part left out with a warning where ../shared/scenes is missing,
+# and in the test split, which shared/ does not hold). Against procedural alone at 0.6M PPO
+# steps, 2 seeds, on 2 held-out plans: +11.7 pp [-8.3, +31.7] success, collision-limit
+# endings 14% against 37%; on procedural test -8.3 pp [-20.0, +4.2] (docs/experiments.md).
 defaults:
   - override /encoder: small
+  - override /scenes: mix
+scenes:
+  parts:
+    procedural: {weight: 0.5}
+    igibson: {weight: 0.5}
 obs:
   coarse_px: 64
   coarse_m: 14.784       # 7 cells per pixel (priority pooling keeps thin walls)
