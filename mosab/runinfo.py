@@ -84,6 +84,18 @@ def _bf16_native_cpu() -> bool | None:
     return native_bf16("cpu")
 
 
+def rss_mb() -> float:
+    """This process's resident memory now, in MiB (Linux's /proc; elsewhere its peak so far)."""
+    try:
+        pages = int(Path("/proc/self/statm").read_text().split()[1])
+        return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, IndexError):
+        import resource
+
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux, bytes on macOS
+        return peak / (2**20 if sys.platform == "darwin" else 2**10)
+
+
 def run_info(seed: int, extra: dict | None = None) -> dict:
     """The contents of ``run.json``."""
     info = {

@@ -19,7 +19,7 @@ from mosab.pretrain import data as teacher_data, stage as pretrain
 from mosab.train.ppo import Trainer
 
 TINY = ("pretrain.steps=48", "pretrain.epochs=1", "pretrain.num_envs=4")  # 192 teacher env steps
-WALL = ["sps", "time_collect_s", "time_update_s"]
+WALL = ["sps", "time_collect_s", "time_update_s", "rss_mb"]  # and memory
 
 
 def config(*overrides: str):

@@ -25,7 +25,7 @@ from mosab.train import checkpoint
 from mosab.train.logger import CsvLog
 from mosab.train.ppo import Trainer
 
-WALL_CLOCK = {"sps", "time_collect_s", "time_update_s", "time_eval_s", "time_s", "wall_s"}
+WALL_CLOCK = {"sps", "time_collect_s", "time_update_s", "time_eval_s", "time_s", "wall_s", "rss_mb"}  # and memory
 #: 8 updates of 128 env steps, a checkpoint every 2, periodic evaluations at 2, 4, 6, 8
 SMOKE = ("preset=smoke", "model.init=null", "train.lr_schedule=constant", "train.threads=1", "train.total_steps=1024", "train.checkpoint_every=2",
          "eval.after_train=false", "train.progress=false")

@@ -310,6 +310,15 @@ def test_resnet18_weights_load_from_a_local_file_and_survive_the_init(tmp_path):
                 f"model.encoder.coarse.weights={tmp_path / 'partial.pth'}")
 
 
+def test_each_update_logs_the_resident_memory_and_the_summary_its_peaks_at_10_and_100_percent(tmp_path):
+    tr = trainer(tmp_path, "model.init=null", "train.eval_every=0", "train.total_steps=1280")  # 10 updates of 128
+    summary = tr.train()
+    rss = pd.read_csv(tmp_path / "metrics.csv")["rss_mb"].to_numpy()
+    assert len(rss) == 10 and np.all(rss > 50)  # a process with torch loaded holds well over 50 MiB
+    assert summary["peak_rss_mb_10pct"] == rss[0]  # the first update is the first 10%
+    assert summary["peak_rss_mb_100pct"] == rss.max() >= summary["peak_rss_mb_10pct"]
+
+
 def test_checkpoint_round_trip_and_resume(tmp_path):
     tr = trainer(tmp_path, "model.init=null", "train.eval_every=0", "train.total_steps=256", "train.checkpoint_every=1")
     tr.train()

@@ -296,9 +296,19 @@ class Trainer:
         progress.close()
         summary = {"env_steps": self.env_steps, **self.pretrain,
                    "updates": self.updates, "wall_s": round(self.wall_s(), 1),
-                   "best_eval_success": None if self.best_score == -math.inf else self.best_score}
+                   "best_eval_success": None if self.best_score == -math.inf else self.best_score,
+                   **self._peak_memory(budget)}
         io.write_json(self.run_dir / "train_summary.json", summary)
         return summary
+
+    def _peak_memory(self, budget: int) -> dict:
+        """The largest resident memory (metrics.csv's ``rss_mb``) over the first 10% of PPO's budget
+        and over all of it: equal figures say the run does not grow (a leak would show at 100%)."""
+        rows = [(int(r["env_steps"]), float(r["rss_mb"])) for r in self.metrics.rows if r.get("rss_mb") not in (None, "")]
+        if not rows:
+            return {}
+        early = [mb for steps, mb in rows if steps <= 0.1 * budget] or [rows[0][1]]
+        return {"peak_rss_mb_10pct": max(early), "peak_rss_mb_100pct": max(mb for _, mb in rows)}
 
     def wall_s(self) -> float:
         """Seconds of training so far, over every sitting of the run (each up to its last checkpoint)."""
@@ -324,7 +334,7 @@ class Trainer:
         row = {"update": self.updates, "env_steps": self.env_steps,
                "sps": round(batch.numel() / (t_collect + t_update), 1),
                "time_collect_s": round(t_collect, 3), "time_update_s": round(t_update, 3),
-               "curriculum_p": round(self.curriculum.probability(), 4),
+               "rss_mb": round(runinfo.rss_mb(), 1), "curriculum_p": round(self.curriculum.probability(), 4),
                **{k: round(v, 6) for k, v in stats.items()}}
         if self.model.head is not None:  # top-1 overall, and split by whether the target is on the map yet
             correct, seen = batch["pred_correct"].float(), batch["target_seen"]
