@@ -151,6 +151,18 @@ def test_sgolam_finds_all_objects_in_most_procedural_test_episodes():
     assert df["spl"].mean() > 0.3
 
 
+def test_sgolams_plans_searched_to_a_horizon_drive_as_whole_map_plans(monkeypatch):
+    import mosab.agents.sgolam as sgolam
+
+    task = procedural_task(4, max_steps=1500)
+    episodes = episode_set(task.world.scenes, task.task_cfg, 2, seed=1000)
+    horizon = run_episodes(SGoLAMAgent(task), task, episodes)
+    monkeypatch.setattr(sgolam, "_HORIZON_SLACK_M", np.inf)
+    whole = run_episodes(SGoLAMAgent(task), task, episodes)
+    cols = ["success", "num_found", "steps", "collisions", "path_length", "spl"]
+    assert horizon[cols].equals(whole[cols])
+
+
 # -- construction from the config ---------------------------------------------------
 
 def _cfg(**kw):

@@ -128,6 +128,27 @@ def test_matches_reference_dijkstra_on_random_maps(seed):
             np.testing.assert_allclose(got, want, rtol=1e-6)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_a_horizon_keeps_the_field_exact_up_to_the_robots_distance_plus_the_slack(seed):
+    rng = np.random.default_rng(seed)
+    trav = rng.random((40, 50)) > 0.25
+    cells = np.argwhere(trav)
+    src, robot = cells[rng.integers(len(cells), size=2)]
+    clr = clearance(trav)
+    full = geo.distance_field(trav, np.array([src]), CELL, clr, 0.1, 3.0)
+    slack = 0.3
+    got = geo.distance_field(trav, np.array([src]), CELL, clr, 0.1, 3.0, horizon_rc=tuple(robot), horizon_slack_m=slack)
+    limit = full[tuple(robot)] + slack
+    if not np.isfinite(limit):  # the robot is out of reach: the whole field, as without a horizon
+        np.testing.assert_array_equal(got, full)
+        return
+    near, far = full <= limit - 1e-4, full > limit + 1e-4
+    np.testing.assert_array_equal(got[near], full[near])  # exact wherever a planner downhill of the robot reads
+    assert np.all(np.isinf(got[far])) and far.any() == (np.isfinite(full) & ~near).any()
+    assert np.array_equal(geo.distance_field(trav, np.array([src]), CELL, clr, 0.1, 3.0, horizon_rc=tuple(robot),
+                                             horizon_slack_m=math.inf), full)
+
+
 def test_bad_connectivity_and_sources_raise():
     with pytest.raises(ValueError):
         geo.distance_field(open_grid(3, 3), np.array([[0, 0]]), CELL, connectivity=4)

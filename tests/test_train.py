@@ -553,3 +553,22 @@ def test_the_head_also_learns_from_each_minibatch_in_another_symmetry(tmp_path, 
         assert not torch.equal(other["coarse_map"], mb["coarse_map"])  # never the identity
     with pytest.raises(ConfigError, match="train.head_augment must be one of none, mirror, rot90, mirror_rot90"):
         check_types(config("train.head_augment=flip"))
+
+
+def test_the_minibatch_and_its_symmetric_copy_are_encoded_in_one_pass_with_the_features_of_two(tmp_path):
+    tr = trainer(tmp_path, "model.init=null", "train.eval_every=0", "train.bf16=false")  # the small CNN: no BatchNorm
+    batch = tr.collect()
+    tr.advantages(batch)
+    mb = tr._scaled_maps(batch.exclude("next").reshape(-1).clone(False))[:64]
+    other = tr.symmetric_copy(mb)
+    calls = []
+    hook = tr.model.encoder.module.register_forward_hook(lambda mod, args, out: calls.append(args[0].shape[0]))
+    feat, other_feat = tr.encode(mb, other)
+    assert calls == [128]  # one pass over both halves
+    alone = [tr.encode(td, None)[0] for td in (mb, other)]
+    hook.remove()
+    torch.testing.assert_close(feat, alone[0], rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(other_feat, alone[1], rtol=1e-5, atol=1e-5)
+    assert not torch.allclose(feat, other_feat)  # the copy is another view
+    none = trainer(tmp_path / "none", "model.init=null", "train.head_augment=none")
+    assert none.symmetric_copy(mb) is None and none.encode(mb, None)[1] is None

@@ -65,6 +65,10 @@ NONE, FRONTIER, GOAL = 0, 1, 2
 _PLAN_LEVEL, _FRONTIER_LEVEL = 1, 2  # map levels: 2x2 and 4x4 cells
 _MAX_TRIES = 4  # frontier clusters tried per replan before giving up for this replan
 _MEDOID_CELLS = 400  # larger clusters are subsampled for the O(n^2) medoid
+#: A plan's field is searched only this far (weighted metres) past the robot's own distance: the
+#: follower reads it downhill of the robot, which drives at most 0.25 m (x 5 at the full clearance
+#: penalty) before the next replan, so its actions are those of the whole-map field.
+_HORIZON_SLACK_M = 2.0
 
 
 @dataclass(frozen=True)
@@ -226,7 +230,7 @@ class SGoLAMAgent:
         targets = TARGET[codes]
         if targets.any():  # exploit: the nearest seen target (by path)
             near = (cv2.dilate(targets.astype(np.uint8), self.target_kernel) > 0) & trav
-            field = self._field(trav, np.argwhere(near | targets), clearance)
+            field = self._field(trav, np.argwhere(near | targets), clearance, (r, c))
             if np.isfinite(field[r, c]):
                 self.kind[e] = GOAL
                 self.fields[e, 0, :hp, :wp] = field
@@ -236,15 +240,16 @@ class SGoLAMAgent:
             if choice is None:
                 return
             seeds, medoid_xy, cluster = choice
-            field = self._field(trav, seeds, clearance)
+            field = self._field(trav, seeds, clearance, (r, c))
             if np.isfinite(field[r, c]):
                 self.kind[e], self.goal_xy[e] = FRONTIER, medoid_xy
                 self.fields[e, 0, :hp, :wp] = field
                 return
             self.blacklist[e, : cluster.shape[0], : cluster.shape[1]] |= cluster  # unreachable: give it up
 
-    def _field(self, trav: np.ndarray, seeds: np.ndarray, clearance: np.ndarray) -> np.ndarray:
-        return geodesic.distance_field(trav, seeds, self.cell, clearance, self.cfg.margin_m, self.cfg.penalty)
+    def _field(self, trav: np.ndarray, seeds: np.ndarray, clearance: np.ndarray, robot: tuple[int, int]) -> np.ndarray:
+        return geodesic.distance_field(trav, seeds, self.cell, clearance, self.cfg.margin_m, self.cfg.penalty,
+                                       horizon_rc=robot, horizon_slack_m=_HORIZON_SLACK_M)
 
     def _frontier(self, task, e: int, trav: np.ndarray):
         """(plan-level seed cells, medoid xy, the cluster's frontier-level mask) of

@@ -105,9 +105,11 @@ def _heap_pop(heap, size):
 
 
 @njit(cache=True)
-def _settle(heap, size, dist, ok, weight, offs, lens, side1, side2, rule):
+def _settle(heap, size, dist, ok, weight, offs, lens, side1, side2, rule, stop, slack, limit):
     """Run Dijkstra until the queue is empty or might overflow ``heap``;
-    returns the queue size.  Kept apart from the growth in :func:`_dijkstra`:
+    returns the queue size, or -1 past the horizon: once cell ``stop`` is
+    settled at d, ``limit[0]`` becomes d + ``slack`` and the first cell popped
+    beyond it ends the search.  Kept apart from the growth in :func:`_dijkstra`:
     a heap array reassigned inside the hot loop costs reference counting on
     every iteration (2x slower)."""
     n_moves = offs.shape[0]
@@ -119,6 +121,10 @@ def _settle(heap, size, dist, ok, weight, offs, lens, side1, side2, rule):
         d = dist[u]
         if top > _key(d, u):
             continue  # stale entry
+        if d > limit[0]:
+            return -1  # every cell still queued is farther
+        if u == stop:
+            limit[0] = d + slack
         wu = weight[u]
         open_ring = ok[u] == _OPEN_RING  # then every side rule holds
         for m in range(n_moves):
@@ -138,22 +144,26 @@ def _settle(heap, size, dist, ok, weight, offs, lens, side1, side2, rule):
 
 
 @njit(cache=True)
-def _dijkstra(ok, weight, sources, offs, lens, side1, side2, rule):
+def _dijkstra(ok, weight, sources, offs, lens, side1, side2, rule, stop, slack):
     """Dijkstra on a flat padded grid.  ``ok`` uint8 open cells, ``weight`` per
     cell cost factor (an edge costs its length times the mean factor of its two
     cells), ``sources`` flat indices seeded at 0.  Returns float64 distances in
-    cells, inf where unreached."""
+    cells, inf where unreached; with ``stop`` >= 0 also inf beyond ``slack``
+    past the distance of cell ``stop`` (every cell up to there is exact)."""
     dist = np.full(ok.shape[0], np.inf)
     heap = np.empty(4096 + sources.shape[0] + offs.shape[0], np.int64)
+    limit = np.full(1, np.inf)
     size = 0
     for s in sources:
         if dist[s] > 0.0:
             dist[s] = 0.0
             size = _heap_push(heap, size, _key(0.0, s))
     while size > 0:
-        size = _settle(heap, size, dist, ok, weight, offs, lens, side1, side2, rule)
+        size = _settle(heap, size, dist, ok, weight, offs, lens, side1, side2, rule, stop, slack, limit)
         if size > 0:
             heap = np.concatenate((heap, np.empty_like(heap)))
+    if size < 0:  # stopped at the horizon: the cells beyond hold upper bounds only
+        dist[dist > limit[0]] = np.inf
     return dist
 
 
@@ -171,8 +181,13 @@ def _open_ring(ok: np.ndarray) -> np.ndarray:
 
 def distance_field(trav: np.ndarray, sources_rc: np.ndarray, cell_m: float,
                    clearance_m: np.ndarray | None = None, margin_m: float = 0.0,
-                   penalty: float = 0.0, connectivity: int = 8) -> np.ndarray:
+                   penalty: float = 0.0, connectivity: int = 8, horizon_rc: tuple[int, int] | None = None,
+                   horizon_slack_m: float = 0.0) -> np.ndarray:
     """float32 [H, W] geodesic distance (m) from the nearest source cell.
+
+    With ``horizon_rc`` (row, col) the search stops once it is ``horizon_slack_m``
+    past that cell's distance: the field is exact up to there and inf beyond (a
+    planner that reads the field only downhill of the robot needs no more).
 
     ``sources_rc`` int [M, 2] (row, col).  A source is seeded even if it is not
     traversable (a target on furniture is reached by getting next to it), so it
@@ -206,7 +221,9 @@ def distance_field(trav: np.ndarray, sources_rc: np.ndarray, cell_m: float,
     side2 = np.array([m[4][0] * Wp + m[4][1] for m in moves], np.int64)
     rule = np.array([m[5] for m in moves], np.int64)
     flat_src = (src[:, 0] + _PAD) * Wp + src[:, 1] + _PAD
-    dist = _dijkstra(ok.ravel(), weight.ravel(), flat_src, offs, lens, side1, side2, rule)
+    stop = -1 if horizon_rc is None else (int(horizon_rc[0]) + _PAD) * Wp + int(horizon_rc[1]) + _PAD
+    dist = _dijkstra(ok.ravel(), weight.ravel(), flat_src, offs, lens, side1, side2, rule, np.int64(stop),
+                     float(horizon_slack_m) / cell_m)
     dist = dist.reshape(ok.shape)[_PAD:-_PAD, _PAD:-_PAD] * cell_m
     return dist.astype(np.float32)
 

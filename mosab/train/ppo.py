@@ -174,15 +174,14 @@ class Trainer:
                 if len(idx) < 2:  # BatchNorm needs two samples; one leftover sample is skipped
                     continue
                 mb = flat[idx]  # indexing copies already (a TensorDict clone would copy the crops again)
-                with self._autocast():
-                    m.encoder(mb)
-                feat = mb["map_feat"].float()
+                other = self.symmetric_copy(mb)
+                feat, other_feat = self.encode(mb, other)
                 mb["map_feat"] = feat.detach() if warmup else feat
                 lv = self.loss(mb)
                 loss = lv["loss_critic"] if warmup else sum(lv[k] for k in LOSS_KEYS)
                 step = {}
                 if m.head is not None:
-                    step["loss_pred"] = self.head_loss(mb, feat)
+                    step["loss_pred"] = self.head_loss(mb, feat, other, other_feat)
                     loss = loss + self.head_weight * step["loss_pred"]
                 if not torch.isfinite(loss):
                     raise FloatingPointError(f"non-finite loss at update {self.updates}")
@@ -200,10 +199,35 @@ class Trainer:
             out["lr"] = lr
         return out
 
-    def head_loss(self, mb: TensorDict, feat: torch.Tensor) -> torch.Tensor:
+    def symmetric_copy(self, mb: TensorDict) -> TensorDict | None:
+        """With ``train.head_augment``, the minibatch's head samples each in another of the view's
+        symmetries (mirrored and / or turned, the labels moving with them); else None."""
+        if self.head_augment == "none":
+            return None
+        tc = self.task.task_cfg
+        flip, quarters = other_symmetries(self.head_augment, mb.batch_size[0])  # torch's RNG: checkpointed
+        return transform_batch(mb, (self.model.num_bins, tc.history, tc.num_categories), flip, quarters)
+
+    def encode(self, mb: TensorDict, other: TensorDict | None) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The map features (float32) of the minibatch and of its symmetric copy, in one encoder
+        pass over both: the same features as two passes where the encoder has no BatchNorm (with
+        it, as in ResNet-18, the batch statistics are those of both halves)."""
+        maps = ("coarse_map", "fine_map")
+        both = mb.select(*maps) if other is None else torch.cat([mb.select(*maps), other.select(*maps)])
+        if other is not None and bool(self.cfg.train.channels_last):  # a quarter turn leaves channels_last
+            for key in maps:
+                both[key] = both[key].contiguous(memory_format=torch.channels_last)
+        with self._autocast():
+            self.model.encoder(both)
+        feat = both["map_feat"].float()
+        n = mb.batch_size[0]
+        return (feat, None) if other is None else (feat[:n], feat[n:])
+
+    def head_loss(self, mb: TensorDict, feat: torch.Tensor, other: TensorDict | None = None,
+                  other_feat: torch.Tensor | None = None) -> torch.Tensor:
         """The head's mean loss on a minibatch whose map features are ``feat`` (their gradient
-        reaches the encoder under the gradient-stopping rule); with ``train.head_augment`` the mean
-        with that on a copy in another of the view's symmetries, encoded anew."""
+        reaches the encoder under the gradient-stopping rule); with a symmetric copy (``other``,
+        :meth:`symmetric_copy`) the mean with that on the copy."""
         m = self.model
 
         def on(sample: TensorDict, shared: torch.Tensor) -> torch.Tensor:
@@ -211,13 +235,8 @@ class Trainer:
             return m.head.loss(m.head(m.head_input(feat, sample["state"])).float(), sample).mean()
 
         loss = on(mb, feat)
-        if self.head_augment != "none":  # the same samples mirrored and / or turned, for the head alone
-            tc = self.task.task_cfg
-            flip, quarters = other_symmetries(self.head_augment, mb.batch_size[0])  # torch's RNG: checkpointed
-            other = transform_batch(mb, (m.num_bins, tc.history, tc.num_categories), flip, quarters)
-            with self._autocast():
-                m.encoder(other)
-            loss = 0.5 * (loss + on(other, other["map_feat"].float()))
+        if other is not None:
+            loss = 0.5 * (loss + on(other, other_feat))
         return loss
 
     def _scaled_maps(self, td: TensorDict) -> TensorDict:
