@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 
 from mosab import io
 from mosab.bench_sb3 import bench_sb3  # stable-baselines3, an optional extra, is imported only when it runs
-from mosab.bench_updates import time_train_updates, train_update
+from mosab.bench_updates import ppo_alone, time_train_updates, train_update
 from mosab.errors import ConfigError
 from mosab.precision import native_bf16
 from mosab.runinfo import cpu_model, set_threads
@@ -238,6 +238,7 @@ def bench_train(cfg) -> dict:
     from mosab.train.ppo import Trainer
 
     updates = int(cfg.bench.updates)
+    cfg = ppo_alone(cfg)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(cfg, Path(tmp))
         num_envs = trainer.task.num_envs
@@ -249,7 +250,7 @@ def bench_train(cfg) -> dict:
         peak = matmul_gflop_per_s(trainer_bf16)
         del trainer  # its envs and batch buffers must not sit in memory beside the two processes below
     steps = per_update * updates
-    out = {"what": "train", "num_envs": num_envs,
+    out = {"what": "train", "arm": str(cfg.arm), "num_envs": num_envs,
            "coarse_px": int(cfg.obs.coarse_px), "fine_px": int(cfg.obs.fine_px),
            "encoders": [str(cfg.model.encoder.coarse.name) if cfg.model.encoder.coarse else None,
                         str(cfg.model.encoder.fine.name) if cfg.model.encoder.fine else None],
@@ -263,7 +264,7 @@ def bench_train(cfg) -> dict:
            # against a matmul's in the same precision on the same threads
            "update_s": round(t_update / updates, 3), "update_gflop": round(gflop, 1),
            "update_gflop_per_s": round(gflop * updates / t_update, 1),
-           "matmul_gflop_per_s": round(peak, 1),
+           "matmul_gflop_per_s": round(peak, 1), "update_peak_frac": round(gflop * updates / t_update / peak, 3),
            "hours_per_4_5M_steps": round(4.5e6 / (steps / wall) / 3600, 2),
            "aggregate_env_steps_per_s": None, "side_by_side_env_steps_per_s": None}
     if bool(cfg.bench.side_by_side):

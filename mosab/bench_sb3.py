@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from mosab.bench_updates import time_train_updates, train_update
+from mosab.bench_updates import ppo_alone, time_train_updates, train_update
 from mosab.errors import ConfigError
 from mosab.precision import use_bf16
 
@@ -56,6 +56,7 @@ def bench_sb3(cfg) -> dict:
     kind = str(cfg.bench.sb3_vec)  # checked when the job starts (mosab/guard.py)
     t = cfg.train
     updates, pairs, threads = int(cfg.bench.updates), int(cfg.bench.repeats), int(t.threads)
+    cfg = ppo_alone(cfg)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(cfg, Path(tmp))
         n = trainer.task.num_envs

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import time
 
+from omegaconf import OmegaConf
+
 
 def train_update(trainer) -> float:
     """One training iteration as ``mosab train`` runs it (:meth:`mosab.train.ppo.Trainer.iterate`:
@@ -20,3 +22,12 @@ def time_train_updates(trainer, updates: int) -> tuple[float, float]:
     for _ in range(updates):
         t_update += train_update(trainer)
     return time.perf_counter() - t0, t_update
+
+
+def ppo_alone(cfg):
+    """``cfg`` with fresh weights (model.init=null): a benchmark of training times its PPO; the
+    pre-training stage is timed apart (``mosab pretrain``), and the weights do not change what an
+    update costs."""
+    cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    cfg.model.init = None
+    return cfg

@@ -54,10 +54,13 @@ def test_bench_env_contract_for_presets(tmp_path):
 
 
 def test_bench_train_contract(tmp_path):
-    res = run_mosab("bench", "train", "preset=smoke", "bench.updates=1", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    # the method's arm, its PPO from fresh weights: the pre-training is left out (nothing is cloned)
+    res = run_mosab("bench", "train", "preset=smoke", "bench.updates=1", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path,
+                    env={"MOSAB_CACHE": str(tmp_path / "cache")})
     assert res.returncode == 0, res.stderr
     result = json.loads(res.stdout.strip().splitlines()[-1])
-    assert result["what"] == "train" and result["env_steps_per_s"] > 0
+    assert result["what"] == "train" and result["arm"] == "ours" and result["env_steps_per_s"] > 0
+    assert not (tmp_path / "cache").exists()
     shares = [result[f"share_{k}"] for k in ("env", "forward", "update")]
     assert all(0 < s < 1 for s in shares) and sum(shares) <= 1.0 + 1e-6
     # two 1-thread training processes side by side (bench.side_by_side, on by default)
@@ -67,6 +70,8 @@ def test_bench_train_contract(tmp_path):
     # the update's arithmetic and the rate it runs at, against a matmul's
     assert result["update_gflop"] > 0 and result["matmul_gflop_per_s"] > 0
     assert result["update_gflop_per_s"] == pytest.approx(result["update_gflop"] / result["update_s"], rel=0.05)
+    assert result["update_peak_frac"] == pytest.approx(result["update_gflop_per_s"] / result["matmul_gflop_per_s"],
+                                                       rel=0.05)
 
 
 def test_count_flops_matches_a_hand_counted_conv_and_linear():
