@@ -237,7 +237,7 @@ def bench_train(cfg) -> dict:
 
     from mosab.train.ppo import Trainer
 
-    updates = int(cfg.bench.updates)
+    updates, arm_cfg = int(cfg.bench.updates), cfg
     cfg = ppo_alone(cfg)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(cfg, Path(tmp))
@@ -248,6 +248,9 @@ def bench_train(cfg) -> dict:
         timers, trainer_bf16 = dict(trainer.timers), trainer.bf16
         gflop = update_gflop(trainer)  # after the timing: the counter slows what it counts
         peak = matmul_gflop_per_s(trainer_bf16)
+        t0 = time.perf_counter()
+        trainer.periodic_eval() if int(cfg.train.eval_every) else None
+        periodic_s = time.perf_counter() - t0
         del trainer  # its envs and batch buffers must not sit in memory beside the two processes below
     steps = per_update * updates
     out = {"what": "train", "arm": str(cfg.arm), "num_envs": num_envs,
@@ -271,7 +274,40 @@ def bench_train(cfg) -> dict:
         rates = _side_by_side(cfg, updates)
         out.update(aggregate_env_steps_per_s=round(sum(rates), 1),
                    side_by_side_env_steps_per_s=[round(r, 1) for r in rates])
+    rate = out["aggregate_env_steps_per_s"] / 2 if bool(cfg.bench.side_by_side) else out["env_steps_per_s"]
+    out.update(_pipeline_minutes(arm_cfg, rate, periodic_s, per_update))
     return out
+
+
+def _pipeline_minutes(cfg, ppo_rate: float, periodic_s: float, per_update: int) -> dict:
+    """The time to a shipped agent: the arm's whole pipeline at ``train.total_steps``, extrapolated
+    from timed shares. The pre-training stage runs on ``bench.pretrain_share`` of its teacher steps
+    (its collection and its epochs both scale with them); PPO runs at ``ppo_rate`` (with
+    ``bench.side_by_side`` one of two 1-thread jobs: two seeds in that time, as a study runs); each
+    periodic evaluation costs what one with fresh weights took (they drive to the step limit more
+    often than a trained agent: an upper bound). The final evaluation is not in it."""
+    from mosab.agents.checkpoint_io import load
+    from mosab.pretrain import stage
+
+    init, minutes_pretrain, pretrain_steps = cfg.model.init, 0.0, 0
+    if init is not None and str(init) == stage.PRETRAIN:
+        p = cfg.pretrain
+        pretrain_steps = int(p.steps) * int(p.num_envs)
+        share = max(int(p.stride), round(int(p.steps) * float(cfg.bench.pretrain_share)))
+        part = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+        part.pretrain.steps = share
+        t0 = time.perf_counter()
+        stage.make(part)  # not kept: a share's clone is no one's start
+        minutes_pretrain = (time.perf_counter() - t0) * int(p.steps) / share / 60
+    elif init is not None:  # a clone file: made elsewhere, its teacher steps still in the budget
+        pretrain_steps = int(load(str(init))["meta"].get("pretrain_env_steps", 0))
+    ppo_steps = max(0, int(cfg.train.total_steps) - pretrain_steps)
+    evals = ppo_steps // per_update // int(cfg.train.eval_every) if int(cfg.train.eval_every) else 0
+    minutes_ppo = ppo_steps / ppo_rate / 60 + evals * periodic_s / 60
+    return {"minutes_to_shipped_agent": round(minutes_pretrain + minutes_ppo, 1),
+            "minutes_pretrain": round(minutes_pretrain, 1), "minutes_ppo": round(minutes_ppo, 1),
+            "pipeline_env_steps": int(cfg.train.total_steps), "pretrain_env_steps": pretrain_steps,
+            "periodic_eval_s": round(periodic_s, 2)}
 
 
 def _side_by_side(cfg, updates: int, jobs: int = 2) -> list[float]:

@@ -41,7 +41,7 @@ RANGES = {"train.total_steps": ">= 1", "train.rollout_steps": ">= 1", "train.min
           "model.head.mapped_weight": "> 0", "model.action.linear_init": "in (-1, 1)", "curriculum.p": "in [0, 1]",
           "bench.predictor.actor_weight": ">= 0 (0: no behaviour cloning)",
           "bench.predictor.actor_min_linear": "in [0, 1) (a fraction of full speed)",
-          "bench.predictor.relabel_steps": ">= 1 (env steps per env)",
+          "bench.predictor.relabel_steps": ">= 1 (env steps per env)", "bench.pretrain_share": "in (0, 1]",
           "pretrain.num_envs": ">= 1", "pretrain.steps": ">= 1", "pretrain.stride": ">= 1", "pretrain.epochs": ">= 1",
           "pretrain.lr": "> 0", "pretrain.actor_weight": ">= 0 (0: no behaviour cloning)",
           "pretrain.actor_min_linear": "in [0, 1) (a fraction of full speed)",

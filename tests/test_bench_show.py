@@ -8,7 +8,7 @@ import statistics
 import numpy as np
 
 import pytest
-from conftest import run_mosab
+from conftest import config_error, run_mosab
 
 needs_sb3 = pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None,
                                reason="stable-baselines3 (the sb3 extra) not installed")
@@ -72,6 +72,11 @@ def test_bench_train_contract(tmp_path):
     assert result["update_gflop_per_s"] == pytest.approx(result["update_gflop"] / result["update_s"], rel=0.05)
     assert result["update_peak_frac"] == pytest.approx(result["update_gflop_per_s"] / result["matmul_gflop_per_s"],
                                                        rel=0.05)
+    # the time to a shipped agent: the pre-training's timed share, then PPO on the rest of the budget
+    assert result["pipeline_env_steps"] == 704 and result["pretrain_env_steps"] == 192  # the smoke preset's
+    assert result["minutes_pretrain"] > 0 and result["minutes_ppo"] > 0
+    assert result["minutes_to_shipped_agent"] == pytest.approx(result["minutes_pretrain"] + result["minutes_ppo"], abs=0.11)
+    assert "bench.pretrain_share must be in (0, 1]" in config_error("bench.pretrain_share=0", command="bench")
 
 
 def test_count_flops_matches_a_hand_counted_conv_and_linear():
