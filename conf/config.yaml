@@ -136,6 +136,7 @@ bench:
   threads: 2             # numba threads
   updates: 3             # `bench train`: measured PPO updates (after one warm-up)
   side_by_side: true     # `bench train`: also time two 1-thread training processes together (a study on 2 cores)
+  profile: false         # `bench train`: also torch.profiler's table of one update -> <run dir>/profile.txt
   pretrain_share: 0.02   # `bench train`: the share of the pre-training stage's teacher steps it times (minutes_to_shipped_agent)
   sb3_vec: auto          # `bench sb3`: SB3's VecEnv: dummy | subproc | auto (the faster on a short probe)
   adaptation:            # `bench adaptation checkpoint=<run>` (mosab/train/adaptation.py): frozen against live success

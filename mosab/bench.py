@@ -28,6 +28,10 @@ def run(cfg, run_dir):
         raise ConfigError(f"unknown benchmark {cfg.what!r}; choose one of: {', '.join(benches)} (mosab bench <what>)")
     set_threads(int(cfg.bench.threads), torch_too=False)
     result = benches[cfg.what](cfg)
+    profile = result.pop("profile", None)  # bench train with bench.profile: torch.profiler's table
+    if profile is not None:
+        io.write_text(run_dir / "profile.txt", profile)
+        result["profile"] = str(run_dir / "profile.txt")
     result.update({"threads": int(cfg.bench.threads), "cpu": cpu_model(), "bf16_native_cpu": native_bf16("cpu"),
                    "cpu_count": os.cpu_count()})
     io.write_json(run_dir / "bench.json", result)
@@ -251,6 +255,7 @@ def bench_train(cfg) -> dict:
         t0 = time.perf_counter()
         trainer.periodic_eval() if int(cfg.train.eval_every) else None
         periodic_s = time.perf_counter() - t0
+        profile = _profile_update(trainer) if bool(cfg.bench.profile) else None
         del trainer  # its envs and batch buffers must not sit in memory beside the two processes below
     steps = per_update * updates
     out = {"what": "train", "arm": str(cfg.arm), "num_envs": num_envs,
@@ -276,7 +281,20 @@ def bench_train(cfg) -> dict:
                    side_by_side_env_steps_per_s=[round(r, 1) for r in rates])
     rate = out["aggregate_env_steps_per_s"] / 2 if bool(cfg.bench.side_by_side) else out["env_steps_per_s"]
     out.update(_pipeline_minutes(arm_cfg, rate, periodic_s, per_update))
+    if profile is not None:
+        out["profile"] = profile
     return out
+
+
+def _profile_update(trainer, rows: int = 30) -> str:
+    """torch.profiler's table of one learning phase (advantages and update) on a fresh rollout,
+    operators by their own CPU time: where an update's time goes."""
+    from torch.profiler import ProfilerActivity, profile
+
+    batch = trainer.rollout()
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        trainer.learn(batch)
+    return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=rows)
 
 
 def _pipeline_minutes(cfg, ppo_rate: float, periodic_s: float, per_update: int) -> dict:

@@ -55,12 +55,14 @@ def test_bench_env_contract_for_presets(tmp_path):
 
 def test_bench_train_contract(tmp_path):
     # the method's arm, its PPO from fresh weights: the pre-training is left out (nothing is cloned)
-    res = run_mosab("bench", "train", "preset=smoke", "bench.updates=1", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path,
-                    env={"MOSAB_CACHE": str(tmp_path / "cache")})
+    res = run_mosab("bench", "train", "preset=smoke", "bench.updates=1", "bench.profile=true",
+                    f"hydra.run.dir={tmp_path}/run", cwd=tmp_path, env={"MOSAB_CACHE": str(tmp_path / "cache")})
     assert res.returncode == 0, res.stderr
     result = json.loads(res.stdout.strip().splitlines()[-1])
     assert result["what"] == "train" and result["arm"] == "ours" and result["env_steps_per_s"] > 0
     assert not (tmp_path / "cache").exists()
+    table = (tmp_path / "run" / "profile.txt").read_text()  # where one update's time goes, by operator
+    assert result["profile"] == str(tmp_path / "run" / "profile.txt") and "aten::convolution" in table
     shares = [result[f"share_{k}"] for k in ("env", "forward", "update")]
     assert all(0 < s < 1 for s in shares) and sum(shares) <= 1.0 + 1e-6
     # two 1-thread training processes side by side (bench.side_by_side, on by default)
