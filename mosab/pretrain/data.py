@@ -127,8 +127,8 @@ def rollouts(ev, steps: int, stride: int, seed: int, name: str, action_noise: fl
         drives = agent
     rng = np.random.default_rng(seed)
     keys = ("coarse_map", "fine_map", "state", "waypoint_bin", "goal_bin", "target_seen", "goal_angle", "goal_dist")
-    parts: dict[str, list] = {k: [] for k in keys}
-    kinds, commands = [], []
+    kept = -(-steps // stride)
+    parts: dict[str, np.ndarray] = {}  # [kept, envs, ...] each, filled in place: no copy when they are joined
     task.reset(np.arange(task.num_envs))
     both = [agent] if drives is agent else [agent, drives]  # the driver's reset last: it sets the episode kind
     for a in both:
@@ -136,12 +136,16 @@ def rollouts(ev, steps: int, stride: int, seed: int, name: str, action_noise: fl
     for t in range(steps):
         obs = task.observe()
         if t % stride == 0:
-            for k in keys:
-                parts[k].append(obs[k])
-            kinds.append(task.pred_episode.copy())
+            row = {**{k: obs[k] for k in keys}, "kind": task.pred_episode}
+            for k, v in row.items():
+                v = np.asarray(v)
+                if k not in parts:
+                    parts[k] = np.empty((kept, *v.shape), v.dtype)
+                parts[k][t // stride] = v
         actions, prediction = agent.act(task, obs if agent.needs_observation else None)
         if t % stride == 0:
-            commands.append(np.asarray(actions, np.float32).copy())
+            command = np.asarray(actions, np.float32)
+            parts.setdefault("command", np.empty((kept, *command.shape), np.float32))[t // stride] = command
         if drives is not agent:
             actions, prediction = drives.act(task, obs if drives.needs_observation else None)
         if action_noise > 0:
@@ -152,11 +156,11 @@ def rollouts(ev, steps: int, stride: int, seed: int, name: str, action_noise: fl
             task.reset(done)
             for a in both:
                 a.reset(task, done)
-    cat = {k: np.concatenate(v) for k, v in parts.items()}
-    return Dataset(cat["coarse_map"], cat["fine_map"], cat["state"].astype(np.float32),
-                   cat["waypoint_bin"].astype(np.int64), cat["goal_bin"].astype(np.int64),
-                   cat["target_seen"].astype(bool), np.concatenate(kinds), np.concatenate(commands),
-                   cat["goal_angle"].astype(np.float32), cat["goal_dist"].astype(np.float32))
+    cat = {k: v.reshape(-1, *v.shape[2:]) for k, v in parts.items()}  # step-major, as the steps were kept
+    return Dataset(cat["coarse_map"], cat["fine_map"], cat["state"].astype(np.float32, copy=False),
+                   cat["waypoint_bin"].astype(np.int64, copy=False), cat["goal_bin"].astype(np.int64, copy=False),
+                   cat["target_seen"].astype(bool, copy=False), cat["kind"], cat["command"],
+                   cat["goal_angle"].astype(np.float32, copy=False), cat["goal_dist"].astype(np.float32, copy=False))
 
 
 def for_model(data: Dataset, cfg, model_cfg) -> Dataset:
