@@ -50,6 +50,12 @@ def test_multirun_writes_the_report_with_every_arm_and_k(sweep):
                   "**Why episodes fail** on unseen apartments", "| Method | Success | Timed out while moving |",
                   "## The paper's findings", "| Ours > SGoLAM | seen | Ours − SGoLAM |"):
         assert label in md, label
+    # how each run started, and what its clone cost: one per learned arm and seed, none for SGoLAM
+    runs = [line for line in md.splitlines() if line.startswith(("| Ours | ", "| Map-only | ", "| SGoLAM | "))
+            and "`" in line.split("|")[-2]]
+    assert len(runs) == 6 and "| start |" in md and "| pre-training (min) |" in md
+    assert sum("| clone (pre-training stage) |" in line for line in runs) == 4
+    assert all("| – | " in line for line in runs if line.startswith("| SGoLAM |"))
 
 
 def test_intervals_are_over_seeds_not_episodes(sweep):

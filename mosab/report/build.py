@@ -312,9 +312,12 @@ def _metadata(arms, labels) -> list[str]:
     out = ["## Runs", "", "Training: the minutes of collection and updates in the run's `metrics.csv` (every "
            "sitting of a resumed run; periodic evaluations left out); evaluation: the minutes of the evaluation "
            "blocks above. Env steps: PPO's and those spent on the data of its `model.init` (pre-training; – where "
-           "an older run did not record them).", "",
-           "| Method | seed | git revision | env steps | of them pre-training | training (min) | evaluation (min) | "
-           "device | host | torch | folder |", "|---|---:|---|---:|---:|---:|---:|---|---|---|---|"]
+           "an older run did not record them). Start: a clone made by the pre-training stage, a clone file, or "
+           "fresh weights; pre-training: the minutes the clone took to make (found: made before, by a run "
+           "that shares it).", "",
+           "| Method | seed | git revision | start | env steps | of them pre-training | pre-training (min) | "
+           "training (min) | evaluation (min) | device | host | torch | folder |",
+           "|---|---:|---|---|---:|---:|---:|---:|---:|---|---|---|---|"]
     for arm in labels:
         for r in arms[arm]:
             git = r.info.get("git") or {}
@@ -324,12 +327,26 @@ def _metadata(arms, labels) -> list[str]:
             evaluation = sum(s.get("wall_s", 0) for s in r.eval_summaries.values()) / 60
             total = "–" if not isinstance(steps, int) else f"{steps + (pre or 0):,}"
             pre = "–" if pre is None or r.train is None else f"{pre:,}"
-            out.append(f"| {labels[arm]} | {r.seed} | {rev} | {total} | {pre} | {training} | {evaluation:.1f} | "
+            start, made = _start(r)
+            out.append(f"| {labels[arm]} | {r.seed} | {rev} | {start} | {total} | {pre} | {made} | {training} | "
+                       f"{evaluation:.1f} | "
                        f"{r.config['device']} ({r.info.get('cpu_count', '?')} CPUs) | "
                        f"{r.info.get('hostname', '?')} | {r.info.get('versions', {}).get('torch', '?')} | "
                        f"`{r.path.name}` |")
     out.append("")
     return out
+
+
+def _start(r) -> tuple[str, str]:
+    """How a run started (``model.init``) and the minutes its clone took to make, for the runs table."""
+    if r.train is None:  # a baseline arm: nothing trained
+        return "–", "–"
+    init = (r.config.get("model") or {}).get("init")
+    if init is None:
+        return "fresh weights", "–"
+    made = r.train.get("pretrain_clone_wall_s")
+    minutes = "–" if made is None else f"{float(made) / 60:.1f}" + (" (found)" if r.train.get("pretrain_cached") else "")
+    return ("clone (pre-training stage)" if str(init) == "pretrain" else f"clone `{Path(str(init)).name}`"), minutes
 
 
 def from_config(rc, roots: list, default_name: str) -> Path:
