@@ -253,7 +253,8 @@ def bench_train(cfg) -> dict:
         gflop = update_gflop(trainer)  # after the timing: the counter slows what it counts
         peak = matmul_gflop_per_s(trainer_bf16)
         t0 = time.perf_counter()
-        trainer.periodic_eval() if int(cfg.train.eval_every) else None
+        if int(cfg.train.eval_every):
+            trainer.periodic_eval()
         periodic_s = time.perf_counter() - t0
         profile = _profile_update(trainer) if bool(cfg.bench.profile) else None
         del trainer  # its envs and batch buffers must not sit in memory beside the two processes below
@@ -279,7 +280,8 @@ def bench_train(cfg) -> dict:
         rates = _side_by_side(cfg, updates)
         out.update(aggregate_env_steps_per_s=round(sum(rates), 1),
                    side_by_side_env_steps_per_s=[round(r, 1) for r in rates])
-    rate = out["aggregate_env_steps_per_s"] / 2 if bool(cfg.bench.side_by_side) else out["env_steps_per_s"]
+    side = out["side_by_side_env_steps_per_s"]
+    rate = sum(side) / len(side) if side else out["env_steps_per_s"]  # a study's job, else one run
     out.update(_pipeline_minutes(arm_cfg, rate, periodic_s, per_update))
     if profile is not None:
         out["profile"] = profile

@@ -133,19 +133,22 @@ def rollouts(ev, steps: int, stride: int, seed: int, name: str, action_noise: fl
     both = [agent] if drives is agent else [agent, drives]  # the driver's reset last: it sets the episode kind
     for a in both:
         a.reset(task, np.arange(task.num_envs))
+
+    def keep(key: str, value, i: int) -> None:
+        value = np.asarray(value)
+        if key not in parts:
+            parts[key] = np.empty((kept, *value.shape), value.dtype)
+        parts[key][i] = value
+
     for t in range(steps):
         obs = task.observe()
         if t % stride == 0:
-            row = {**{k: obs[k] for k in keys}, "kind": task.pred_episode}
-            for k, v in row.items():
-                v = np.asarray(v)
-                if k not in parts:
-                    parts[k] = np.empty((kept, *v.shape), v.dtype)
-                parts[k][t // stride] = v
+            for k in keys:
+                keep(k, obs[k], t // stride)
+            keep("kind", task.pred_episode, t // stride)
         actions, prediction = agent.act(task, obs if agent.needs_observation else None)
         if t % stride == 0:
-            command = np.asarray(actions, np.float32)
-            parts.setdefault("command", np.empty((kept, *command.shape), np.float32))[t // stride] = command
+            keep("command", np.asarray(actions, np.float32), t // stride)
         if drives is not agent:
             actions, prediction = drives.act(task, obs if drives.needs_observation else None)
         if action_noise > 0:
