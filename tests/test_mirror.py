@@ -138,6 +138,36 @@ def test_augment_turns_and_mirrors_consistently_and_keeps_commands_only_unturned
     assert torch.equal(cmd[holds].abs(), command[holds].abs())
 
 
+def test_the_batched_transform_is_each_samples_symmetry_applied_alone():
+    """One gather per tensor gives, sample by sample, what mirroring then turning that sample
+    alone gives: the same values and the memory format the crops came in."""
+    from mosab.agents.mirror import mirror_command, transform
+
+    dims, n = (12, 4, 6), 40
+    gen = torch.Generator().manual_seed(1)
+    flip, quarters = torch.rand(n, generator=gen) < 0.5, torch.randint(4, (n,), generator=gen)
+    flip[:8], quarters[:8] = torch.tensor([False, True]).repeat_interleave(4), torch.arange(4).repeat(2)  # all 8
+    state = torch.randn(n, 12 + 4 * 12 + 13 + 12, generator=gen)  # with a per-bin target slot at the end
+    label, command = torch.randint(0, 12, (n,), generator=gen), torch.randn(n, 2, generator=gen)
+    for fmt in (torch.contiguous_format, torch.channels_last):
+        coarse = torch.randn(n, 3, 8, 8, generator=gen).contiguous(memory_format=fmt)
+        fine = torch.randint(0, 255, (n, 1, 6, 6), generator=gen, dtype=torch.uint8)
+        c, f, s, lab, cmd = transform(coarse, fine, state, label, command, dims, flip, quarters)
+        assert c.is_contiguous(memory_format=fmt)
+        for i in range(n):
+            q, m = int(quarters[i]), bool(flip[i])
+            one = (lambda x: rotate_maps(mirror_maps(x) if m else x, q))
+            assert torch.equal(c[i], one(coarse[i])) and torch.equal(f[i], one(fine[i]))
+            si = mirror_state(state[i:i + 1], *dims) if m else state[i:i + 1]
+            assert torch.equal(s[i:i + 1], rotate_state(si, *dims, q) if q else si)
+            li = mirror_label(label[i], 12) if m else label[i]
+            assert int(lab[i]) == int(rotate_label(li, 12, q))
+            assert torch.equal(cmd[i], mirror_command(command[i]) if m else command[i])
+    flip[8:], quarters[8:] = False, 0  # identities beside other symmetries leave even an out-of-range label as it is
+    odd = label - 20
+    assert torch.equal(transform(coarse, fine, state, odd, command, dims, flip, quarters)[3][8:], odd[8:])
+
+
 def test_test_time_augmentation_turns_each_views_answer_back_into_the_samples_bins():
     """A predictor that reads the direction slot (which moves as the label does) answers each
     mirrored or turned view in that view's bins; averaged back, the answer is the sample's own."""

@@ -20,6 +20,7 @@ would turn the other way), so a clone does not learn from turned samples.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import torch
@@ -85,24 +86,61 @@ def rotate_label(bins: torch.Tensor, num_bins: int, quarters: int) -> torch.Tens
 def transform(coarse, fine, state, label, command, dims: tuple[int, int, int], flip: torch.Tensor,
               quarters: torch.Tensor):
     """Each sample i mirrored where ``flip[i]``, then turned ``quarters[i]`` quarter turns;
-    ``dims=(num_bins, history, num_categories)``.  Returns the five tensors, new where changed."""
-    if flip.any():
-        coarse = torch.where(flip[:, None, None, None], mirror_maps(coarse), coarse)
-        fine = torch.where(flip[:, None, None, None], mirror_maps(fine), fine)
-        state = torch.where(flip[:, None], mirror_state(state, *dims), state)
-        label = torch.where(flip, mirror_label(label, dims[0]), label)
-        command = torch.where(flip[:, None], mirror_command(command), command)
+    ``dims=(num_bins, history, num_categories)``.  Returns the five tensors, new where changed.
+    Every symmetry is a fixed permutation (with signs, for the state) of a sample's values, so the
+    batch moves in one gather per tensor whatever mix of symmetries it holds."""
+    g = flip.long() * 4 + quarters % 4  # the symmetry's index in :func:`_pixel_table`'s order
+    if not g.any():
+        return coarse, fine, state, label, command
     if (quarters % 4).any():
-        coarse, fine, state, label = coarse.clone(), fine.clone(), state.clone(), label.clone()
-        for q in range(1, 4):
-            at = quarters % 4 == q
-            if at.any():
-                coarse[at] = rotate_maps(coarse[at], q)
-                fine[at] = rotate_maps(fine[at], q)
-                state[at] = rotate_state(state[at], *dims, q)
-                label[at] = rotate_label(label[at], dims[0], q)
-    return coarse, fine, state, label, command
+        rotate_bins(dims[0], 1)  # a clear error where the bins do not divide by 4
+    perm, sign = _state_table(state.shape[1], dims)
+    state = state.gather(1, perm[g]) * sign[g].to(state.dtype)
+    nb = dims[0]
+    label = torch.where(g > 0, (torch.where(flip, -label, label) + (quarters % 4) * (nb // 4)) % nb, label)
+    if flip.any():
+        command = torch.where(flip[:, None], mirror_command(command), command)
+    return _permute_pixels(coarse, g), _permute_pixels(fine, g), state, label, command
 
+
+def _permute_pixels(maps: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
+    """Crops [N, C, S, S], sample i under symmetry ``g[i]``, in the memory format they came in:
+    one index_select of whole pixels (channels_last) or of values (a row gather is ~2x faster
+    than torch.gather's and than flips and quarter turns per symmetry)."""
+    n, c, h, w = maps.shape
+    source = _pixel_table(h)[g]  # [N, S*S]
+    if c > 1 and maps.is_contiguous(memory_format=torch.channels_last):  # a pixel is a row of C values
+        rows = maps.permute(0, 2, 3, 1).reshape(n * h * w, c)
+        index = (torch.arange(n)[:, None] * (h * w) + source).reshape(-1)
+        return rows.index_select(0, index).view(n, h, w, c).permute(0, 3, 1, 2)
+    index = ((torch.arange(n * c).view(n, c, 1) * (h * w)) + source[:, None, :]).reshape(-1)
+    return maps.reshape(-1).index_select(0, index).view(n, c, h, w)
+
+
+@functools.lru_cache(maxsize=None)
+def _pixel_table(size: int) -> torch.Tensor:
+    """int64 [8, S*S]: under symmetry g = 4 * mirrored + quarter turns (mirrored first), the source
+    pixel of each output pixel of a square crop, row-major; read off :func:`mirror_maps` and
+    :func:`rotate_maps`."""
+    grid = torch.arange(size * size).reshape(size, size)
+    return torch.stack([rotate_maps(mirror_maps(grid) if f else grid, q).reshape(-1)
+                        for f in (False, True) for q in range(4)])
+
+
+@functools.lru_cache(maxsize=None)
+def _state_table(dim: int, dims: tuple[int, int, int]) -> tuple[torch.Tensor, torch.Tensor]:
+    """(source index int64 [8, D], sign [8, D]) of the state vector under each symmetry, in
+    :func:`_pixel_table`'s order; read off :func:`mirror_state` and :func:`rotate_state` applied to
+    the values 1..D (every one of them is a signed permutation)."""
+    probe = torch.arange(1, dim + 1, dtype=torch.float64)[None]
+    turns = range(4) if dims[0] % 4 == 0 else (0, 0, 0, 0)  # no quarter turn of such bins (:func:`transform` says so)
+    rows = []
+    for f in (False, True):
+        for q in turns:
+            s = mirror_state(probe, *dims) if f else probe
+            rows.append(rotate_state(s, *dims, q) if q else s)
+    table = torch.cat(rows)
+    return table.abs().long() - 1, table.sign()
 
 
 def group(mode: str) -> list[tuple[bool, int]]:
