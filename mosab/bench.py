@@ -302,7 +302,8 @@ def _profile_update(trainer, rows: int = 30) -> str:
 def _pipeline_minutes(cfg, ppo_rate: float, periodic_s: float, per_update: int) -> dict:
     """The time to a shipped agent: the arm's whole pipeline at ``train.total_steps``, extrapolated
     from timed shares. The pre-training stage runs on ``bench.pretrain_share`` of its teacher steps
-    (its collection and its epochs both scale with them); PPO runs at ``ppo_rate`` (with
+    (its collection and its epochs both scale with them), on one thread with ``bench.side_by_side``
+    (a study's job; the other job's load on the cores is not in it: a lower bound); PPO runs at ``ppo_rate`` (with
     ``bench.side_by_side`` one of two 1-thread jobs: two seeds in that time, as a study runs); each
     periodic evaluation costs what one with fresh weights took (they drive to the step limit more
     often than a trained agent: an upper bound). The final evaluation is not in it."""
@@ -310,15 +311,18 @@ def _pipeline_minutes(cfg, ppo_rate: float, periodic_s: float, per_update: int) 
     from mosab.pretrain import stage
 
     init, minutes_pretrain, pretrain_steps = cfg.model.init, 0.0, 0
+    threads = 1 if bool(cfg.bench.side_by_side) else int(cfg.train.threads)  # as the PPO rate's jobs ran
     if init is not None and str(init) == stage.PRETRAIN:
         p = cfg.pretrain
         pretrain_steps = int(p.steps) * int(p.num_envs)
         share = max(int(p.stride), round(int(p.steps) * float(cfg.bench.pretrain_share)))
         part = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         part.pretrain.steps = share
+        set_threads(threads)
         t0 = time.perf_counter()
         stage.make(part)  # not kept: a share's clone is no one's start
         minutes_pretrain = (time.perf_counter() - t0) * int(p.steps) / share / 60
+        set_threads(int(cfg.train.threads))
     elif init is not None:  # a clone file: made elsewhere, its teacher steps still in the budget
         pretrain_steps = int(load(str(init))["meta"].get("pretrain_env_steps", 0))
     ppo_steps = max(0, int(cfg.train.total_steps) - pretrain_steps)
@@ -327,7 +331,7 @@ def _pipeline_minutes(cfg, ppo_rate: float, periodic_s: float, per_update: int) 
     return {"minutes_to_shipped_agent": round(minutes_pretrain + minutes_ppo, 1),
             "minutes_pretrain": round(minutes_pretrain, 1), "minutes_ppo": round(minutes_ppo, 1),
             "pipeline_env_steps": int(cfg.train.total_steps), "pretrain_env_steps": pretrain_steps,
-            "periodic_eval_s": round(periodic_s, 2)}
+            "pretrain_threads": threads, "periodic_eval_s": round(periodic_s, 2)}
 
 
 def _side_by_side(cfg, updates: int, jobs: int = 2) -> list[float]:

@@ -45,10 +45,14 @@ def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:
     from mosab.agents.checkpoint_io import config
 
     counters = st.get("counters", {})  # a checkpoint written before its counters were kept: none
-    facts: dict = {"name": name, "arm": arm, "env_steps": counters.get("env_steps"),
-                   "updates": counters.get("updates"), "run": str(run_dir) if run_dir else None}
+    facts: dict = {"name": name, "arm": arm, "env_steps": counters.get("env_steps"), "updates": counters.get("updates")}
     if run_dir is None:
         return facts
+    summary = _json(run_dir / "train_summary.json") or {}  # the pre-training stage's share of the run
+    if summary.get("pretrain_env_steps"):
+        facts["pretrain_env_steps"] = int(summary["pretrain_env_steps"])
+        clone_s = summary.get("pretrain_clone_wall_s")
+        facts["pretrain_wall_h"] = None if clone_s is None else round(float(clone_s) / 3600, 2)
     info = _json(run_dir / "run.json") or {}  # a folder without it (or a field): the card leaves that out
     argv = [a for a in info.get("argv", [])[1:] if not a.startswith(("hydra.run.dir=", "command="))]
     total = config(st).train.total_steps  # a run extended before a resume trains to its config's budget: say that one
@@ -77,10 +81,11 @@ def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:
 def card_markdown(c: dict) -> str:
     lines = [f"# {c['name']}", "", f"A shipped mosab agent (arm `{c['arm']}`). Evaluate it with "
              f"`mosab eval checkpoint={c['name']}`.", ""]
-    rows = [("env steps", c.get("env_steps")), ("training time (h, collection + updates)", c.get("train_wall_h")),
+    rows = [("pre-training: teacher env steps", c.get("pretrain_env_steps")),
+            ("pre-training: time to make its clone (h)", c.get("pretrain_wall_h")),
+            ("PPO env steps", c.get("env_steps")), ("PPO time (h, collection + updates)", c.get("train_wall_h")),
             ("command", f"`{c['command']}`" if c.get("command") else None),
-            ("resumed", c.get("resumed")), ("commit", c.get("commit")), ("resumed at commits", c.get("resume_commits")),
-            ("run folder", c.get("run"))]
+            ("resumed", c.get("resumed")), ("commit", c.get("commit")), ("resumed at commits", c.get("resume_commits"))]
     lines += ["| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in rows if v is not None]
     evals = c.get("eval") or {}
     if evals:

@@ -244,7 +244,8 @@ def _check_model_init(path, tmp_path):
 
 def test_bench_predictor_cache_reads_back_the_same_data_and_symmetries_train(tmp_path):
     """A second run with the same cache rolls nothing and scores the same datasets."""
-    common = ("bench", "predictor", "preset=smoke", "bench.predictor.budget=tiny", f"bench.predictor.cache={tmp_path}/c")
+    common = ("bench", "predictor", "preset=smoke", "bench.predictor.budget=tiny", f"bench.predictor.cache={tmp_path}/c",
+              "model.init=null")  # no clone to read: this test stands alone
     first = run_mosab(*common, f"hydra.run.dir={tmp_path}/a", cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     cached = sorted(p.name for p in (tmp_path / "c").iterdir())

@@ -151,8 +151,10 @@ def test_a_run_ships_as_a_named_agent_that_evaluates_with_no_preset(smoke_run, t
     assert all(torch.equal(v, original["model"][k]) for k, v in st["model"].items())
     assert (shipped / "tiny.yaml").read_text() == original["config"]
     card = (shipped / "tiny.md").read_text()
-    assert "mosab eval checkpoint=tiny" in card and f"| env steps | {original['counters']['env_steps']} |" in card
-    assert "preset=smoke" in card and "hydra.run.dir" not in card
+    assert "mosab eval checkpoint=tiny" in card and f"| PPO env steps | {original['counters']['env_steps']} |" in card
+    pretrained = json.loads((run / "train_summary.json").read_text())["pretrain_env_steps"]
+    assert pretrained > 0 and f"| pre-training: teacher env steps | {pretrained} |" in card  # the smoke run's clone
+    assert "preset=smoke" in card and "hydra.run.dir" not in card and str(tmp_path) not in card
     assert "| unseen | procedural/test | 60 | 1-3 | 1000 | 25.0 | 12.5 | deterministic |" in card
     assert "| paper | procedural/test | 60 | 4 | - | 25.0 | 12.5 | deterministic |" in card
     # by name, with no preset: the evaluation takes the checkpoint's own (smoke) crops and model

@@ -25,4 +25,4 @@ eval:
   num_envs: 64
 report:
   name: paper-study
-  note: "The paper's study on 2 CPU cores: CPU preset, 2M env steps per learned run; the paper's protocol (k = 1-6, 3,500 steps, 75 episodes per scene) on the 8 iGibson training plans (seen) and 8 procedural test apartments (unseen)."
+  note: "The paper's study on 2 CPU cores: CPU preset: every learned arm cloned from SGoLAM by its pre-training stage, then PPO, on procedural apartments and the 8 iGibson training plans, 4.5M env steps per run with the pre-training; the paper's protocol (k = 1-6, 3,500 steps, 75 episodes per scene) on the 8 iGibson training plans (seen) and 8 procedural test apartments (unseen)."
