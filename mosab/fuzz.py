@@ -4,10 +4,13 @@ runs in the test suite, tests/test_fuzz.py).
 
 Checked every step: each robot centre lies on a traversable cell.  Every
 ``check_every`` steps: the camera's ray cells lie inside the scene, within range
-of the camera and transparent up to the last one; the semantic map marks only
-cells some ray crossed since the episode began, the trace disc of a past pose or
-the disc of a seen target, a sensed cell carries its scene class, and the pooled
-map levels equal a recomputation.  At every reset: each goal field is 0 at its
+of the camera and transparent up to the last one.  Every ``map_every`` steps and on
+every episode's final map: the semantic map marks only cells some ray crossed since
+the episode began, the trace disc of a past pose or the disc of a seen target, a
+sensed cell carries its scene class, and the pooled map levels equal a
+recomputation (a wrong mark stays until the episode ends, so the final map shows
+every one; a whole-map check of all envs every 20 steps was 60% of the fuzzer's
+time).  At every reset: each goal field is 0 at its
 goal, finite exactly on the traversable cells, changes by at most one step cost
 between 4-neighbours, satisfies d(g_i, x) <= d(g_i, g_j) + d(g_j, x) on sampled
 cells, and the clearance-penalised field is never shorter than the metric one.
@@ -21,6 +24,7 @@ from collections import Counter
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 
 from mosab.mapping.palette import Code, code_of_class, priority
 from mosab.mapping.semantic_map import NUM_LEVELS, _pool_level
@@ -36,9 +40,9 @@ class Fuzzer:
     """Random rollouts of one :class:`SearchTask`, checking the invariants above."""
 
     def __init__(self, scenes, world: WorldConfig = WorldConfig(num_envs=8), seed: int = 0, max_steps: int = 300,
-                 check_every: int = 20, name: str = ""):
+                 check_every: int = 20, map_every: int = 100, name: str = ""):
         self.scenes, self.world_cfg, self.seed, self.name = scenes, world, seed, name
-        self.max_steps, self.check_every = max_steps, check_every
+        self.max_steps, self.check_every, self.map_every = max_steps, check_every, map_every
         self.failures: Counter = Counter()
         self.examples: list[str] = []
         self.steps = 0  # env steps
@@ -82,8 +86,8 @@ class Fuzzer:
         self._check_pose()
         if self.calls % self.check_every == 0:
             self._check_scan()
-            self._check_map()
         ended = np.flatnonzero(terminated | truncated)
+        self._check_map(None if self.calls % self.map_every == 0 else ended)
         if len(ended):
             t.reset(ended)
             self.allowed[ended] = False
@@ -104,15 +108,16 @@ class Fuzzer:
             grown[:, : self.allowed.shape[1], : self.allowed.shape[2]] = self.allowed
             self.allowed = grown
         n, s = w.num_envs, w.last_scan
-        valid = np.arange(s.cells.shape[2]) < s.count[..., None]
-        env = np.broadcast_to(np.arange(n)[:, None, None], valid.shape)[valid]
-        self.allowed.reshape(n, -1)[env, s.cells[valid]] = True
+        _mark_ray_cells(self.allowed.reshape(n, -1), s.cells, s.count)
         self._mark_squares(w.pose[:, :2], np.arange(n), self.task.map.trace_radius_m, self.allowed)
 
-    def _mark_squares(self, xy: np.ndarray, env: np.ndarray, radius_m: float, out: np.ndarray) -> None:
+    def _mark_squares(self, xy: np.ndarray, env: np.ndarray, radius_m: float, out: np.ndarray,
+                      world_env: np.ndarray | None = None) -> None:
+        """Mark the square of ``radius_m`` (and a cell) around each point in ``out[env]``; ``world_env``:
+        the world's env of each point where ``out`` holds a subset of the envs (default ``env``)."""
         w = self.task.world
         k = int(math.ceil(radius_m / w.config.cell_m)) + 1
-        rc = w.cells(xy, env)
+        rc = w.cells(xy, env if world_env is None else world_env)
         d = np.arange(-k, k + 1)
         r = np.clip(rc[:, 0, None, None] + d[:, None], 0, out.shape[1] - 1)
         c = np.clip(rc[:, 1, None, None] + d[None, :], 0, out.shape[2] - 1)
@@ -151,26 +156,30 @@ class Fuzzer:
             if opaque.any():
                 self._fail("ray_through_wall", e, f"{int(opaque.sum())} blocking cells before a ray's end")
 
-    def _check_map(self) -> None:
+    def _check_map(self, envs: np.ndarray | None = None) -> None:
+        """The map invariants of the envs ``envs`` (None: all)."""
         t, w = self.task, self.task.world
-        m, n = t.map, w.num_envs
-        allowed = self.allowed.copy()
-        env, goal = np.nonzero(m.seen & w.goal_active)
+        m = t.map
+        envs = np.arange(w.num_envs) if envs is None else np.asarray(envs, np.int64)
+        if not len(envs):
+            return
+        allowed = self.allowed[envs]  # a copy: the target discs below are this check's only
+        env, goal = np.nonzero(m.seen[envs] & w.goal_active[envs])
         if len(env):
-            self._mark_squares(w.goal_xy[env, goal], env, float(w.config.goal_radius_m), allowed)
-        codes = m.codes
+            self._mark_squares(w.goal_xy[envs[env], goal], env, float(w.config.goal_radius_m), allowed, envs[env])
+        codes = m.codes[envs]
         unseen = (codes != Code.UNEXPLORED) & ~allowed
         sensed = (codes != Code.UNEXPLORED) & (codes < Code.TARGET_0)
-        wrong = sensed & (codes != code_of_class[w.classes])
-        for e in np.flatnonzero(unseen.any((1, 2))):
-            self._fail("map_marks_unseen_cell", int(e), f"{int(unseen[e].sum())} cells no ray reached")
-        for e in np.flatnonzero(wrong.any((1, 2))):
-            self._fail("map_wrong_class", int(e), f"{int(wrong[e].sum())} cells")
+        wrong = sensed & (codes != code_of_class[w.classes[envs]])
+        for i in np.flatnonzero(unseen.any((1, 2))):
+            self._fail("map_marks_unseen_cell", int(envs[i]), f"{int(unseen[i].sum())} cells no ray reached")
+        for i in np.flatnonzero(wrong.any((1, 2))):
+            self._fail("map_wrong_class", int(envs[i]), f"{int(wrong[i].sum())} cells")
         for lv in range(1, NUM_LEVELS):
-            ref = np.zeros_like(m.levels[lv])
-            _pool_level(ref, m.levels[lv - 1], priority)
-            for e in np.flatnonzero((ref != m.levels[lv]).any((1, 2))):
-                self._fail("map_pooled_level_stale", int(e), f"level {lv}")
+            ref = np.zeros_like(m.levels[lv][envs])
+            _pool_level(ref, np.ascontiguousarray(m.levels[lv - 1][envs]), priority)
+            for i in np.flatnonzero((ref != m.levels[lv][envs]).any((1, 2))):
+                self._fail("map_pooled_level_stale", int(envs[i]), f"level {lv}")
 
     def _check_goals(self, env_ids: Sequence[int]) -> None:
         w = self.task.world
@@ -204,6 +213,16 @@ class Fuzzer:
             excess = fx[:, None, :] - (g_to_g[:, :, None] + fx[None, :, :])  # d(g_i,x) - d(g_i,g_j) - d(g_j,x)
             if (excess > TOL_M).any():
                 self._fail("triangle_inequality", e, f"{float(excess.max()):.5f} m")
+
+
+@njit(cache=True)
+def _mark_ray_cells(allowed, cells, count):
+    """allowed[n, cells[n, r, i]] = True for the first count[n, r] cells of each ray (a fancy
+    index over [N, R, S] masks cost the fuzzer a fifth of its time)."""
+    for n in range(cells.shape[0]):
+        for r in range(cells.shape[1]):
+            for i in range(count[n, r]):
+                allowed[n, cells[n, r, i]] = True
 
 
 def fuzz(sources: dict, steps: int, world: WorldConfig, seed: int = 0, chunk: int = 2000) -> dict:

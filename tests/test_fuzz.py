@@ -66,6 +66,16 @@ def test_the_checker_catches_planted_bugs():
             "map_pooled_level_stale", "field_jump_between_neighbours"} <= set(fz.failures)
 
 
+def test_a_wrong_mark_is_caught_on_the_episodes_final_map():
+    """Between whole-map sweeps, the map of every episode that ends is checked before its reset."""
+    fz = Fuzzer(SOURCES["procedural-train"], WorldConfig(num_envs=2), seed=0, max_steps=30, map_every=10**9).run(10)
+    m, w = fz.task.map, fz.task.world
+    r, c = np.argwhere((m.codes[1, : w.h[1], : w.w[1]] == Code.UNEXPLORED) & ~fz.allowed[1, : w.h[1], : w.w[1]])[0]
+    m.codes[1, r, c] = Code.WALL  # written around the map's bookkeeping, far from anything a ray saw
+    fz.run(2 * 30)  # both episodes end
+    assert fz.failures["map_marks_unseen_cell"] >= 1 and "env 1" in fz.examples[0]
+
+
 def test_bench_fuzz_contract(tmp_path):
     import json
 
