@@ -109,6 +109,12 @@ def test_model_init_pretrain_makes_the_clone_once_and_a_second_run_finds_it(tmp_
     assert first["pretrain_env_steps"] == 192 and first["updates"] == (448 - 192) // 128 == second["updates"]
     a, b = (pd.read_csv(tmp_path / name / "metrics.csv").drop(columns=WALL) for name in runs)
     pd.testing.assert_frame_equal(a, b)  # the cached clone starts the same run
+    # a later sitting finds the clone in the cache, but the run made it: its summary says so
+    res = run_mosab("resume", str(tmp_path / "first"), "train.total_steps=576", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    resumed = json.loads((tmp_path / "first" / "train_summary.json").read_text())
+    assert resumed["updates"] == first["updates"] + 1
+    assert {k: resumed[k] for k in first if k.startswith("pretrain")} == {k: first[k] for k in first if k.startswith("pretrain")}
     res = run_mosab("pretrain", "preset=smoke", *TINY, f"pretrain.cache={tmp_path}/cache", f"pretrain.out={tmp_path}/c.pt",
                     f"hydra.run.dir={tmp_path}/pre", cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-3000:]

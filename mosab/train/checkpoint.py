@@ -35,6 +35,7 @@ def state(trainer) -> dict:
         "env": _tensors(task.state_dict()),
         "counters": {"env_steps": trainer.env_steps, "updates": trainer.updates,
                      "best_score": float(trainer.best_score), "wall_s": trainer.wall_s()},
+        "pretrain": dict(trainer.pretrain),  # how the run started: a resume finds the clone it made in the cache
         "logs": {"metrics": len(trainer.metrics.rows), "episodes": len(trainer.episodes.rows)},
         "config": OmegaConf.to_yaml(trainer.cfg, resolve=True),
     }
@@ -111,6 +112,7 @@ def restore(trainer, st: dict) -> None:
     c = st["counters"]
     trainer.env_steps, trainer.updates, trainer.best_score = c["env_steps"], c["updates"], c["best_score"]
     trainer.wall_s_before = c.get("wall_s", 0.0)  # earlier sittings (absent from checkpoints before it was kept)
+    trainer.pretrain.update(st.get("pretrain", {}))  # the first sitting's start (absent before 2026-12-21)
     trainer.curriculum.env_steps = trainer.env_steps
     trainer.metrics.load()
     trainer.metrics.truncate(st["logs"]["metrics"])
