@@ -89,15 +89,16 @@ def transform(coarse, fine, state, label, command, dims: tuple[int, int, int], f
     ``dims=(num_bins, history, num_categories)``.  Returns the five tensors, new where changed.
     Every symmetry is a fixed permutation (with signs, for the state) of a sample's values, so the
     batch moves in one gather per tensor whatever mix of symmetries it holds."""
-    g = flip.long() * 4 + quarters % 4  # the symmetry's index in :func:`_pixel_table`'s order
+    quarters = quarters % 4
+    g = flip.long() * 4 + quarters  # the symmetry's index in :func:`_pixel_table`'s order
     if not g.any():
         return coarse, fine, state, label, command
-    if (quarters % 4).any():
-        rotate_bins(dims[0], 1)  # a clear error where the bins do not divide by 4
+    nb = dims[0]
+    if quarters.any():
+        rotate_bins(nb, 1)  # a clear error where the bins do not divide by 4
     perm, sign = _state_table(state.shape[1], dims)
     state = state.gather(1, perm[g]) * sign[g].to(state.dtype)
-    nb = dims[0]
-    label = torch.where(g > 0, (torch.where(flip, -label, label) + (quarters % 4) * (nb // 4)) % nb, label)
+    label = torch.where(g > 0, (torch.where(flip, -label, label) + quarters * (nb // 4)) % nb, label)
     if flip.any():
         command = torch.where(flip[:, None], mirror_command(command), command)
     return _permute_pixels(coarse, g), _permute_pixels(fine, g), state, label, command
