@@ -319,10 +319,12 @@ def _pipeline_minutes(cfg, ppo_rate: float, periodic_s: float, per_update: int) 
         part = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         part.pretrain.steps = share
         set_threads(threads)
-        t0 = time.perf_counter()
-        stage.make(part)  # not kept: a share's clone is no one's start
-        minutes_pretrain = (time.perf_counter() - t0) * int(p.steps) / share / 60
-        set_threads(int(cfg.train.threads))
+        try:
+            t0 = time.perf_counter()
+            stage.make(part)  # not kept: a share's clone is no one's start
+            minutes_pretrain = (time.perf_counter() - t0) * int(p.steps) / share / 60
+        finally:
+            set_threads(int(cfg.train.threads))
     elif init is not None:  # a clone file: made elsewhere, its teacher steps still in the budget
         pretrain_steps = int(load(str(init))["meta"].get("pretrain_env_steps", 0))
     ppo_steps = max(0, int(cfg.train.total_steps) - pretrain_steps)

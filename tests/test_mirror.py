@@ -116,8 +116,8 @@ def test_a_quarter_turn_of_the_view_is_the_view_of_the_robot_turned_in_place():
     assert checked >= 6
 
 
-def test_augment_turns_and_mirrors_consistently_and_keeps_commands_only_unturned():
-    from mosab.agents.mirror import augment
+def test_drawn_symmetries_turn_and_mirror_consistently_and_keep_commands_only_unturned():
+    from mosab.agents.mirror import draw, transform
 
     gen = torch.Generator().manual_seed(0)
     coarse = torch.randint(0, 255, (64, 3, 8, 8), dtype=torch.uint8)
@@ -126,7 +126,9 @@ def test_augment_turns_and_mirrors_consistently_and_keeps_commands_only_unturned
     state = torch.zeros(64, 12 + 16 * 12 + 13)
     state[torch.arange(64), label] = 1.0  # a direction input that equals the label
     command = torch.rand(64, 2)
-    c, f, s, lab, cmd, holds = augment(coarse, fine, state, label, command, (12, 16, 6), "mirror_rot90", gen)
+    flip, quarters = draw("mirror_rot90", 64, gen)
+    c, f, s, lab, cmd = transform(coarse, fine, state, label, command, (12, 16, 6), flip, quarters)
+    holds = quarters == 0
     assert torch.equal(s[:, :12].argmax(1), lab)  # per-bin slots move with the label
     assert 5 < int(holds.sum()) < 30  # ~1/4 unturned
     # every sample is one of the square's 8 symmetries of the original

@@ -439,6 +439,16 @@ def test_the_periodic_evaluation_runs_on_the_evaluations_batch_not_the_trainings
     assert result["time_eval_s"] > 0  # metrics.csv shows what the periodic evaluation costs
 
 
+def test_the_periodic_evaluations_world_holds_one_env_per_episode_and_only_their_scenes(tmp_path):
+    """Its buffers fit the evaluated scenes, not the largest of the training source."""
+    tr = trainer(tmp_path, "world.num_envs=4", "eval.num_envs=8", "train.eval_scenes=1",
+                 "train.eval_episodes_per_scene=3")
+    assert tr.periodic_eval()["eval_episodes"] == 3
+    world = tr._eval_task.world
+    assert world.num_envs == 3 and len(world.scenes) == 1 and len(tr.task.world.scenes) > 1
+    assert world.classes.shape[1:] == world.scenes[0].shape
+
+
 def test_train_task_sets_the_training_episodes_and_every_evaluation_keeps_the_protocols(tmp_path):
     from mosab.study import eval_config
 

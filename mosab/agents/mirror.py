@@ -150,14 +150,13 @@ def group(mode: str) -> list[tuple[bool, int]]:
     return [(f, q) for f in flips for q in (range(4) if mode in ("rot90", "mirror_rot90") else (0,))]
 
 
-def augment(coarse, fine, state, label, command, dims: tuple[int, int, int], mode: str, gen: torch.Generator):
-    """A minibatch with each sample mirrored (probability 1/2) and / or turned by a uniform number
-    of quarter turns, as ``mode`` allows; ``dims=(num_bins, history, num_categories)``.
-    Returns the five tensors and a bool [N] of the samples whose ``command`` still holds (not turned)."""
-    n, flips, turns = len(label), {f for f, _ in group(mode)}, {q for _, q in group(mode)}
+def draw(mode: str, n: int, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """(flip, quarters) [N]: each of n samples mirrored with probability 1/2 and / or turned by a
+    uniform number of quarter turns, as ``mode`` allows (a mode without one draws nothing for it)."""
+    flips, turns = {f for f, _ in group(mode)}, {q for _, q in group(mode)}
     flip = torch.rand(n, generator=gen) < 0.5 if len(flips) > 1 else torch.zeros(n, dtype=torch.bool)
     quarters = torch.randint(4, (n,), generator=gen) if len(turns) > 1 else torch.zeros(n, dtype=torch.long)
-    return *transform(coarse, fine, state, label, command, dims, flip, quarters), quarters == 0
+    return flip, quarters
 
 
 def other_symmetries(mode: str, n: int, gen: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:

@@ -224,7 +224,7 @@ def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
     episode set; writes ``out_dir/episodes.csv`` and ``summary.json`` and returns the summary."""
     from mosab.agents.base import check_choice, make_agent
     from mosab.task.core import build_task
-    from mosab.task.episodes import SceneSubset, episode_set
+    from mosab.task.episodes import episode_set
 
     from mosab.runinfo import set_threads
 
@@ -235,15 +235,13 @@ def evaluate(cfg, out_dir: Path, quiet: bool = False, label: str = "") -> dict:
         cfg = with_checkpoint_settings(cfg)  # its own crops, model and label: no preset needed
     ev = cfg.eval  # its values were checked when the job started (mosab/guard.py)
     set_threads(int(cfg.train.threads))  # as training: parallel evaluations must not oversubscribe the cores
-    task = build_task(cfg, num_envs=None if ev.num_envs is None else int(ev.num_envs))
+    task = build_task(cfg, num_envs=None if ev.num_envs is None else int(ev.num_envs),
+                      scene_count=None if ev.num_scenes is None else int(ev.num_scenes))
     agent = make_agent(cfg, task)
     learned = cfg.get("agent") is None  # no agent node: the checkpoint's
     name = f"checkpoint:{cfg.checkpoint}" if learned else cfg.agent.name
     split = str(cfg.scenes.split)
-    scenes = task.world.scenes
-    if ev.num_scenes is not None:
-        scenes = SceneSubset(scenes, int(ev.num_scenes))
-    episodes = episode_set(scenes, task.task_cfg, int(ev.episodes_per_scene), int(ev.seed),
+    episodes = episode_set(task.world.scenes, task.task_cfg, int(ev.episodes_per_scene), int(ev.seed),
                            None if ev.k is None else int(ev.k))
     figures = int(ev.figures)
     chosen = np.unique(np.linspace(0, len(episodes) - 1, figures).round().astype(int)) if figures else []

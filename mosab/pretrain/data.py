@@ -256,13 +256,11 @@ def batches(data: Dataset, idx: np.ndarray, size: int, bf16: bool):
 
 def _augmented(batch, dims: tuple[int, int, int], mode: str, gen: torch.Generator):
     """``batch`` with each sample mirrored (probability 1/2) and / or turned by a uniform number
-    of quarter turns, as ``mode`` allows (the draws of :func:`mosab.agents.mirror.augment`), its
-    labels moving with it; and bool [N]: the samples whose command still holds (not turned)."""
+    of quarter turns, as ``mode`` allows (:func:`mosab.agents.mirror.draw`), its labels moving
+    with it; and bool [N]: the samples whose command still holds (not turned)."""
     from mosab.agents import mirror as mir
 
-    n, flips, turns = len(batch), {f for f, _ in mir.group(mode)}, {q for _, q in mir.group(mode)}
-    flip = torch.rand(n, generator=gen) < 0.5 if len(flips) > 1 else torch.zeros(n, dtype=torch.bool)
-    quarters = torch.randint(4, (n,), generator=gen) if len(turns) > 1 else torch.zeros(n, dtype=torch.long)
+    flip, quarters = mir.draw(mode, len(batch), gen)
     out = mir.transform_batch(batch, dims, flip, quarters)
     out["action"] = torch.where(flip[:, None], mir.mirror_command(batch["action"]), batch["action"])
     out["index"] = batch["index"]

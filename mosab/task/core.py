@@ -328,17 +328,22 @@ def _episode_dict(ep: Episode) -> dict:
 
 
 
-def build_task(cfg, num_envs: int | None = None, seed: int | None = None) -> SearchTask:
-    """A :class:`SearchTask` from the composed config (``scenes``, ``world``, ``task``, ``obs``)."""
+def build_task(cfg, num_envs: int | None = None, seed: int | None = None,
+               scene_count: int | None = None) -> SearchTask:
+    """A :class:`SearchTask` from the composed config (``scenes``, ``world``, ``task``, ``obs``);
+    with ``scene_count`` over the source's first scenes only (its world's buffers fit them)."""
     from omegaconf import OmegaConf
 
     from mosab.sim.sources import make_source
+    from mosab.task.episodes import SceneSubset
 
     world = OmegaConf.to_container(cfg.world, resolve=True)
     if num_envs is not None:
         world["num_envs"] = int(num_envs)
     world_cfg = WorldConfig.from_dict(world)
     source = make_source(cfg.scenes, world_cfg.cell_m, world_cfg.robot.radius_m)
+    if scene_count is not None:
+        source = SceneSubset(source, scene_count)
     obs = OmegaConf.to_container(cfg.obs, resolve=True)
     try:
         obs_cfg = ObsConfig(**obs)

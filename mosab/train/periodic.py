@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 
 from mosab.agents.learned import LearnedAgent
-from mosab.task.episodes import SceneSubset, episode_set
+from mosab.task.episodes import episode_set
 
 
 def evaluate_training_policy(trainer) -> dict:
@@ -16,10 +16,13 @@ def evaluate_training_policy(trainer) -> dict:
     if not hasattr(trainer, "_eval_task"):
         from mosab.task.core import build_task
 
-        n = cfg.eval.num_envs  # the evaluations' batch (null: the training's)
-        trainer._eval_task = build_task(cfg, num_envs=None if n is None else int(n), seed=int(cfg.eval.seed))
-        subset = SceneSubset(trainer._eval_task.world.scenes, int(t.eval_scenes))
-        trainer._eval_episodes = episode_set(subset, trainer._eval_task.task_cfg, int(t.eval_episodes_per_scene),
+        # The evaluations' batch (null: the training's), at most one env per episode; the world holds
+        # only the episodes' scenes: a mix's largest plan would otherwise size every env's buffers.
+        count, per_scene = int(t.eval_scenes), int(t.eval_episodes_per_scene)
+        episodes = min(count, len(trainer.task.world.scenes)) * per_scene
+        n = min(int(cfg.world.num_envs if cfg.eval.num_envs is None else cfg.eval.num_envs), episodes)
+        trainer._eval_task = build_task(cfg, num_envs=n, seed=int(cfg.eval.seed), scene_count=count)
+        trainer._eval_episodes = episode_set(trainer._eval_task.world.scenes, trainer._eval_task.task_cfg, per_scene,
                                              seed=int(cfg.eval.seed))
     agent = LearnedAgent(trainer.model, deterministic=True, bf16=trainer.bf16,
                          inputs=trainer.task.inputs)
