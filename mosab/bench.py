@@ -412,11 +412,12 @@ def bench_adaptation(cfg) -> dict:
 
 def bench_fuzz(cfg) -> dict:
     """Random rollouts in every scene source (procedural train and test, the iGibson
-    floor plans when present) with the world's invariants checked (:mod:`mosab.fuzz`):
+    floor plans when present, and the config's ``scenes``, what a run trains on: a mix's
+    scenes of every size in one world) with the world's invariants checked (:mod:`mosab.fuzz`):
     ``bench.steps`` env steps in all, ``world.num_envs`` envs per source."""
     from mosab.errors import SceneError
     from mosab.fuzz import fuzz
-    from mosab.sim.sources import IGibsonSource, ProceduralSource
+    from mosab.sim.sources import IGibsonSource, ProceduralSource, make_source
     from mosab.sim.world import WorldConfig
 
     world = WorldConfig.from_dict(OmegaConf.to_container(cfg.world, resolve=True))
@@ -427,6 +428,8 @@ def bench_fuzz(cfg) -> dict:
         sources["igibson-train"] = IGibsonSource(cell_m=world.cell_m)
     except SceneError:  # ../shared is optional
         pass
+    sources[f"config-{cfg.scenes.source}-{cfg.scenes.split}"] = make_source(cfg.scenes, world.cell_m,
+                                                                            world.robot.radius_m)
     t0 = time.perf_counter()
     out = fuzz(sources, int(cfg.bench.steps), world, seed=int(cfg.seed))
     wall = time.perf_counter() - t0

@@ -81,8 +81,8 @@ def test_bench_fuzz_contract(tmp_path):
 
     from conftest import run_mosab
 
-    res = run_mosab("bench", "fuzz", "steps=1000", f"hydra.run.dir={tmp_path}/fuzz", cwd=tmp_path)
+    res = run_mosab("bench", "fuzz", "steps=1000", "scenes=mix", f"hydra.run.dir={tmp_path}/fuzz", cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert out["what"] == "fuzz" and out["steps"] >= 1000 and out["failures"] == 0
-    assert {"procedural-train", "procedural-test"} <= set(out["sources"])
+    assert {"procedural-train", "procedural-test", "config-mix-train"} <= set(out["sources"])  # what a run trains on
