@@ -55,7 +55,8 @@ def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:
         facts["pretrain_wall_h"] = None if clone_s is None else round(float(clone_s) / 3600, 2)
     info = _json(run_dir / "run.json") or {}  # a folder without it (or a field): the card leaves that out
     argv = [a for a in info.get("argv", [])[1:] if not a.startswith(("hydra.run.dir=", "command="))]
-    total = config(st).train.total_steps  # a run extended before a resume trains to its config's budget: say that one
+    cfg = config(st)
+    total = cfg.train.total_steps  # a run extended before a resume trains to its config's budget: say that one
     argv = [a for a in argv if not a.startswith("train.total_steps=")] + [f"train.total_steps={total}"]
     facts["command"] = "mosab " + " ".join(argv) if argv else None
     facts["commit"] = (info.get("git") or {}).get("commit")
@@ -74,7 +75,7 @@ def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:
         if s:
             facts["eval"][summary.parent.name] = {
                 **{k: s.get(k) for k in ("split", "source", "episodes", "success_avg", "spl_avg", "stochastic")},
-                **_protocol(summary.parent, s)}
+                **_protocol(summary.parent, s, _eval_max_steps(cfg))}
     return facts
 
 
@@ -102,12 +103,21 @@ def card_markdown(c: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _protocol(block_dir: Path, summary: dict) -> dict:
+def _protocol(block_dir: Path, summary: dict, run_max_steps: int | None) -> dict:
     """An evaluation block's k range (from its per-k results) and step limit (from the
-    resolved config the evaluation saved beside it, when there is one)."""
+    resolved config the evaluation saved beside it, else the run's evaluations')."""
     ks = [k for k, v in (summary.get("success_by_k") or {}).items() if v is not None]  # None: no episode of that k
     config = read_config(block_dir)
-    return {"k": k_span(ks), "max_steps": config["task"]["max_steps"] if config else None}
+    return {"k": k_span(ks), "max_steps": config["task"]["max_steps"] if config else run_max_steps}
+
+
+def _eval_max_steps(cfg) -> int | None:
+    """The step limit of a run's own evaluations: ``eval.task`` over its ``task``
+    (:func:`mosab.study.eval_config`)."""
+    from omegaconf import OmegaConf
+
+    steps = OmegaConf.select(cfg, "eval.task.max_steps", default=None)
+    return int(steps if steps is not None else cfg.task.max_steps)
 
 
 def _json(path: Path) -> dict | None:

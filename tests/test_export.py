@@ -136,7 +136,7 @@ def test_a_run_ships_as_a_named_agent_that_evaluates_with_no_preset(smoke_run, t
     (run / "eval" / "unseen" / ".hydra").mkdir(parents=True)
     (run / "eval" / "unseen" / "summary.json").write_text(json.dumps(evaluated))
     (run / "eval" / "unseen" / ".hydra" / "config.yaml").write_text("task:\n  max_steps: 1000\n")
-    (run / "eval" / "paper").mkdir()  # no saved config: the step limit is unknown
+    (run / "eval" / "paper").mkdir()  # no saved config (a study's in-process block): the run's evaluations' limit
     (run / "eval" / "paper" / "summary.json").write_text(json.dumps({**evaluated, "success_by_k": {"4": 0.1}}))
     env = {"MOSAB_CHECKPOINTS": str(shipped)}
     res = run_mosab("export", f"checkpoint={run}", "export.format=checkpoint", "export.name=tiny",
@@ -156,7 +156,9 @@ def test_a_run_ships_as_a_named_agent_that_evaluates_with_no_preset(smoke_run, t
     assert pretrained > 0 and f"| pre-training: teacher env steps | {pretrained} |" in card  # the smoke run's clone
     assert "preset=smoke" in card and "hydra.run.dir" not in card and str(tmp_path) not in card
     assert "| unseen | procedural/test | 60 | 1-3 | 1000 | 25.0 | 12.5 | deterministic |" in card
-    assert "| paper | procedural/test | 60 | 4 | - | 25.0 | 12.5 | deterministic |" in card
+    cfg = checkpoint_io.config(original)
+    limit = cfg.eval.task.get("max_steps", cfg.task.max_steps) if cfg.eval.get("task") else cfg.task.max_steps
+    assert f"| paper | procedural/test | 60 | 4 | {limit} | 25.0 | 12.5 | deterministic |" in card
     # by name, with no preset: the evaluation takes the checkpoint's own (smoke) crops and model
     res = run_mosab("eval", "checkpoint=tiny", "scenes.num_scenes=1", "eval.episodes_per_scene=2", "task.max_steps=30",
                     f"hydra.run.dir={tmp_path / 'eval'}", env=env)
