@@ -31,13 +31,25 @@ def ship(src: Path, ck_path: Path, st: dict, arm: str, name: str | None, out: st
     path = Path(out).expanduser() if out else shipped_dir() / f"{name}.pt"
     run_dir = ck_path.parent.parent if ck_path.parent.name == "checkpoints" else None
     card = card_facts(name, arm, st, run_dir)
-    slim = {"model": st["model"], "config": st["config"], "counters": st.get("counters", {}),
+    config = _portable(st["config"])
+    slim = {"model": st["model"], "config": config, "counters": st.get("counters", {}),
             "card": json.dumps(card, sort_keys=True)}
     io.atomic_write(path, lambda p: torch.save(slim, p))
-    io.write_text(path.with_suffix(".yaml"), st["config"])
+    io.write_text(path.with_suffix(".yaml"), config)
     io.write_text(path.with_suffix(".md"), card_markdown(card))
     return {"out": str(path), "format": "checkpoint", "checkpoint": str(ck_path), "name": name,
             "bytes": path.stat().st_size, "card": str(path.with_suffix(".md"))}
+
+
+def _portable(config: str) -> str:
+    """The run's resolved config without its maker's folders: the clone cache as the default
+    spells it (a shipped agent evaluates; it never reads that cache)."""
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.create(config)
+    if OmegaConf.select(cfg, "pretrain.cache") is not None:
+        cfg.pretrain.cache = "~/.cache/mosab/pretrain"
+    return OmegaConf.to_yaml(cfg)
 
 
 def card_facts(name: str, arm: str, st: dict, run_dir: Path | None) -> dict:

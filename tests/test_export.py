@@ -149,7 +149,11 @@ def test_a_run_ships_as_a_named_agent_that_evaluates_with_no_preset(smoke_run, t
     original = checkpoint_io.load(checkpoint_io.resolve(run))
     assert st["model"].keys() == original["model"].keys()
     assert all(torch.equal(v, original["model"][k]) for k, v in st["model"].items())
-    assert (shipped / "tiny.yaml").read_text() == original["config"]
+    assert (shipped / "tiny.yaml").read_text() == st["config"]
+    shipped_cfg, run_cfg = OmegaConf.create(st["config"]), OmegaConf.create(original["config"])
+    assert shipped_cfg.pretrain.cache == "~/.cache/mosab/pretrain" and str(run_cfg.pretrain.cache) not in st["config"]
+    shipped_cfg.pretrain.cache = run_cfg.pretrain.cache
+    assert shipped_cfg == run_cfg  # the run's config, its maker's clone cache aside
     card = (shipped / "tiny.md").read_text()
     assert "mosab eval checkpoint=tiny" in card and f"| PPO env steps | {original['counters']['env_steps']} |" in card
     pretrained = json.loads((run / "train_summary.json").read_text())["pretrain_env_steps"]
