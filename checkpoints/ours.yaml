@@ -1,78 +1,5 @@
-scenes:
-  source: procedural
-  split: train
-  num_scenes: 100
-  base_seed: 0
-  apartment: {}
-model:
-  encoder:
-    coarse:
-      name: nature_cnn
-    fine:
-      name: nature_cnn
-  head:
-    name: waypoint_bins
-    weight: 0.1
-    temperature: 1.0
-    hidden:
-    - 256
-    - 128
-    mapped_weight: 1.0
-    encoder: shared
-    state_slots:
-    - pred_history
-    - pose_var
-    - pred_circvar
-    - collision
-    - collision_recent
-    - goal
-  action:
-    name: diffdrive_gaussian
-    log_std_init: -1.0
-    reverse: false
-    linear_init: 0.6
-  fusion: late
-  hidden: 64
-  map_proj: 32
-  critic_map_grad: true
-  init: null
-  mapped_direction: false
-curriculum:
-  name: paper
-  start: 0.16
-  step: 0.02
-  every: 4
-  threshold: 0.5
-  window: 32
-  cap: 0.72
-  gate: all
-grad_stop:
-  name: none
-eval:
-  episodes_per_scene: 75
-  k: null
-  seed: 1000
-  num_envs: 16
-  pick: latest
-  stochastic: false
-  bf16: auto
-  ground_truth_direction: false
-  mapped_direction: false
-  action_scale: 1.0
-  inflate_m: 0.0
-  temperature: 1.0
-  figures: 0
-  video: false
-  num_scenes: null
-  stuck_window_s: 10.0
-  stuck_m: 0.3
-  after_train: true
-  splits:
-    seen: train
-    unseen: test
-  task: {}
 arm: ours
-seed: 1
+seed: 0
 device: cpu
 command: train
 what: null
@@ -116,14 +43,11 @@ task:
   reward_found: 10.0
   reward_time: -0.0025
   reward_distance_weight: 1.0
-  reward_distance: signed
   reward_collision: -0.1
-  reward_explore: 0.0
   max_collisions: 600
   max_steps: 1000
   history: 16
   direction_label: waypoint
-  gt_kappa: null
 obs:
   coarse_px: 64
   coarse_m: 14.784
@@ -131,14 +55,49 @@ obs:
   fine_m: 3.168
   trace_radius_m: 0.065
   palette: {}
+model:
+  fusion: late
+  hidden: 64
+  map_proj: 32
+  init: pretrain
+  target_hint: true
+  encoder:
+    coarse:
+      name: small_cnn
+      channels: 32
+    fine:
+      name: small_cnn
+      channels: 32
+  head:
+    name: waypoint_bins
+    weight: 0.1
+    temperature: 1.0
+    hidden:
+    - 256
+    - 128
+    mapped_weight: 1.0
+    state_slots:
+    - pred_history
+    - pose_var
+    - pred_circvar
+    - collision
+    - collision_recent
+    - goal
+    - target
+  action:
+    name: diffdrive_gaussian
+    log_std_init: -1.0
+    reverse: false
+    linear_init: 0.6
 train:
-  total_steps: 1998848
+  total_steps: 4500000
   task: {}
   num_envs: 64
   rollout_steps: 64
   minibatch: 512
-  epochs: 4
+  epochs: 2
   lr: 0.0003
+  lr_schedule: linear
   adam_eps: 1.0e-05
   clip: 0.1
   entropy: 0.0
@@ -147,9 +106,8 @@ train:
   gamma: 0.99
   gae_lambda: 0.95
   reward_scale: 1.0
-  head_mirror: false
-  head_replay: 0
-  head_labels: rollout
+  head_augment: mirror_rot90
+  actor_warmup_updates: 10
   bf16: auto
   channels_last: true
   fused_adam: true
@@ -159,7 +117,7 @@ train:
   eval_scenes: 8
   checkpoint_every: 10
   keep_checkpoints: 3
-  progress: auto
+  progress: false
 bench:
   steps: 2000
   repeats: 3
@@ -170,6 +128,8 @@ bench:
   threads: 2
   updates: 3
   side_by_side: true
+  profile: false
+  pretrain_share: 0.02
   sb3_vec: auto
   adaptation:
     lr: null
@@ -180,10 +140,27 @@ bench:
     budget: default
     epochs: null
     lr: 0.0005
-    save: null
+    actor_weight: 0.0
+    actor_min_linear: 0.0
+    relabel: null
+    relabel_steps: null
     augment: none
     train_scenes: null
     cache: null
+pretrain:
+  teacher: sgolam
+  action_noise: 0.3
+  num_envs: 16
+  steps: 27000
+  stride: 2
+  epochs: 8
+  lr: 0.0005
+  augment: mirror_rot90
+  actor_weight: 1.0
+  actor_min_linear: 0.1
+  seed: 0
+  cache: ~/.cache/mosab/pretrain
+  out: null
 show:
   out: reports/world
   scenes: 4
@@ -191,11 +168,13 @@ show:
   scene_index: 0
 report:
   auto: true
-  name: null
+  name: paper-study
   out: reports
   runs: []
   reference: ours
-  note: ''
+  note: 'The paper''s study on 2 CPU cores: CPU preset, 2M env steps per learned run;
+    the paper''s protocol (k = 1-6, 3,500 steps, 75 episodes per scene) on the 8 iGibson
+    training plans (seen) and 8 procedural test apartments (unseen).'
   resamples: 10000
   paired_resamples: 2000
   seed: 0
@@ -208,3 +187,53 @@ export:
   action_scale: 0.55
   temperature: 0.1
   inflate_m: 0.05
+scenes:
+  source: mix
+  split: train
+  parts:
+    procedural:
+      source: procedural
+      num_scenes: 100
+      base_seed: 0
+      weight: 0.5
+    igibson:
+      source: igibson
+      root: ../shared/scenes/igibson
+      wall_erode_m: 0.15
+      weight: 0.5
+      optional: true
+curriculum:
+  name: paper
+  start: 0.16
+  step: 0.02
+  every: 4
+  threshold: 0.5
+  window: 32
+  cap: 0.72
+  gate: all
+grad_stop:
+  name: none
+eval:
+  episodes_per_scene: 75
+  k: null
+  seed: 1000
+  num_envs: 64
+  pick: latest
+  stochastic: false
+  bf16: auto
+  ground_truth_direction: false
+  action_scale: 1.0
+  inflate_m: 0.0
+  temperature: 1.0
+  figures: 0
+  video: false
+  num_scenes: 8
+  stuck_window_s: 10.0
+  stuck_m: 0.3
+  after_train: true
+  splits:
+    seen: igibson:train
+    unseen: procedural:test
+  task:
+    k_max: 6
+    max_steps: 3500
