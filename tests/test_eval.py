@@ -232,7 +232,7 @@ def test_a_learned_agents_episodes_do_not_depend_on_the_batch_or_the_slot_they_r
     from mosab.agents import checkpoint_io
     from mosab.agents.learned import LearnedAgent
     from mosab.precision import eval_bf16
-    from mosab.task.core import build_task
+    from mosab.task.core import StateInputs, build_task
 
     st = checkpoint_io.load(checkpoint_io.resolve("ours"))
     cfg = checkpoint_io.config(st)
@@ -241,7 +241,8 @@ def test_a_learned_agents_episodes_do_not_depend_on_the_batch_or_the_slot_they_r
     rows = []
     for n in (2, 5):
         task = build_task(cfg, num_envs=n)
-        agent = LearnedAgent(checkpoint_io.load_model(st, task), bf16=eval_bf16("auto", cfg.train.bf16))
+        agent = LearnedAgent(checkpoint_io.load_model(st, task), bf16=eval_bf16("auto", cfg.train.bf16),
+                             inputs=StateInputs.of(cfg.model))
         rows.append(run_episodes(agent, task, episode_set(task.world.scenes, task.task_cfg, 1, seed=1000)[:5]))
     assert len(rows[0]) == 5 and rows[0]["path_length"].gt(0).all()
     pd.testing.assert_frame_equal(rows[0].drop(columns="time_s"), rows[1].drop(columns="time_s"))

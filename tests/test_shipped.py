@@ -8,7 +8,7 @@ import pytest
 from mosab.agents import checkpoint_io
 from mosab.agents.learned import LearnedAgent
 from mosab.precision import eval_bf16
-from mosab.task.core import build_task
+from mosab.task.core import StateInputs, build_task
 
 SHIPPED = sorted(checkpoint_io.shipped_dir().glob("*.pt"))
 
@@ -25,7 +25,8 @@ def test_a_shipped_agent_loads_and_acts_with_todays_code(path):
     cfg = checkpoint_io.config(st)
     assert path.with_suffix(".yaml").is_file() and f"checkpoint={path.stem}" in path.with_suffix(".md").read_text()
     task = build_task(cfg, num_envs=2)  # its own obs and task settings, with today's defaults for newer keys
-    agent = LearnedAgent(checkpoint_io.load_model(st, task), bf16=eval_bf16("auto", cfg.train.bf16))
+    agent = LearnedAgent(checkpoint_io.load_model(st, task), bf16=eval_bf16("auto", cfg.train.bf16),
+                         inputs=StateInputs.of(cfg.model))  # the state inputs it was trained with (a target slot)
     agent.reset(task, np.arange(2))
     action, pred = agent.act(task, task.observe())
     assert action.shape == (2, 2) and np.isfinite(action).all() and (np.abs(action) <= 1).all()
